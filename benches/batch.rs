@@ -17,6 +17,7 @@ use stepladder_env::hybrid::integrator::Method;
 use stepladder_env::model::contact::{accelerations, Contact};
 use stepladder_env::model::dynamics::Ground;
 use stepladder_env::model::params::Params;
+use stepladder_env::model::trig::Angles;
 use stepladder_env::model::walker::{Gait, ModelOptions};
 use stepladder_env::task::{Actuation, Init, StepOut, TaskConfig, OBS_DIM};
 
@@ -166,9 +167,9 @@ fn bench_rk4_floor(c: &mut Criterion) {
     let gr = Ground::new(p.slope);
     let feet = [Contact::Stick, Contact::Off];
     let f = |x: &[f64; 4]| -> [f64; 4] {
-        let q = Vector5::new(0.0, 0.0, x[0], x[1], 0.0);
+        let ang = Angles::new(x[0], x[1], 0.0);
         let qd = Vector5::new(0.0, 0.0, x[2], x[3], 0.0);
-        let (s, _) = accelerations(&p, &gr, &q, &qd, 0.0, feet).unwrap();
+        let (s, _) = accelerations(&p, &gr, &ang, &qd, 0.0, feet).unwrap();
         [x[2], x[3], s.qdd_f[2], s.qdd_f[3]]
     };
     let mut group = c.benchmark_group("rk4_floor_1env");
@@ -198,9 +199,39 @@ fn bench_rk4_floor(c: &mut Criterion) {
     group.finish();
 }
 
+/// 1024 sine–cosine pairs of walker-sized angles: libm against `model::trig::sin_cos`.
+fn bench_sin_cos(c: &mut Criterion) {
+    let xs: Vec<f64> = (0..1024)
+        .map(|i| -1.5 + 3.0 * f64::from(i) / 1024.0)
+        .collect();
+    let mut group = c.benchmark_group("sin_cos_1024");
+    group.throughput(Throughput::Elements(xs.len() as u64));
+    group.bench_function("libm", |bench| {
+        bench.iter(|| {
+            let mut acc = 0.0;
+            for &x in std::hint::black_box(&xs) {
+                let (s, c) = x.sin_cos();
+                acc += s * c;
+            }
+            acc
+        })
+    });
+    group.bench_function("model_trig", |bench| {
+        bench.iter(|| {
+            let mut acc = 0.0;
+            for &x in std::hint::black_box(&xs) {
+                let (s, c) = stepladder_env::model::trig::sin_cos(x);
+                acc += s * c;
+            }
+            acc
+        })
+    });
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3)).warm_up_time(std::time::Duration::from_secs(1));
-    targets = bench_task, bench_rk4_floor, bench_throughput
+    targets = bench_task, bench_rk4_floor, bench_sin_cos, bench_throughput
 }
 criterion_main!(benches);

@@ -11,11 +11,10 @@
 
 use nalgebra::{RowVector4, SMatrix, SVector, Vector2, Vector4, Vector5};
 
-use super::dynamics::{
-    coriolis, foot_bias, foot_jacobian, gravity, mass_matrix, u, u_prime, Ground,
-};
+use super::dynamics::{coriolis, foot_bias, foot_jacobian, gravity, mass_matrix, Ground};
 use super::params::Params;
 use super::single_support::single_support;
+use super::trig::Angles;
 
 /// Contact state of one foot.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -72,10 +71,10 @@ type Kkt = SMatrix<f64, 8, 8>;
 fn slope_rows(
     p: &Params,
     ground: &Ground,
-    q: &Vector5<f64>,
+    a: &Angles,
     foot: usize,
 ) -> (RowVector4<f64>, RowVector4<f64>) {
-    let j = foot_jacobian(p, q, foot);
+    let j = foot_jacobian(p, a, foot);
     let jt = ground.t[0] * j.row(0) + ground.t[1] * j.row(1);
     let jn = ground.n[0] * j.row(0) + ground.n[1] * j.row(1);
     (
@@ -90,17 +89,17 @@ fn slope_rows(
 fn assemble(
     p: &Params,
     ground: &Ground,
-    q: &Vector5<f64>,
+    ang: &Angles,
     feet: [Contact; 2],
 ) -> (Kkt, [[RowVector4<f64>; 2]; 2]) {
-    let d = mass_matrix(p, q);
+    let d = mass_matrix(p, ang);
     let mut a = Kkt::zeros();
     a.fixed_view_mut::<4, 4>(0, 0)
         .copy_from(&d.fixed_view::<4, 4>(0, 0));
     let mut rows = [[RowVector4::zeros(); 2]; 2];
     for (k, contact) in feet.iter().enumerate() {
         let (it, in_) = (4 + 2 * k, 5 + 2 * k);
-        let (jt, jn) = slope_rows(p, ground, q, k);
+        let (jt, jn) = slope_rows(p, ground, ang, k);
         rows[k] = [jt, jn];
         match *contact {
             Contact::Off => {
@@ -149,10 +148,11 @@ fn unpack(z: &SVector<f64, 8>, feet: [Contact; 2], mu: f64) -> ContactSolution {
 /// Accelerations and contact forces with the decorator prescribed (θ̈3 given), MODEL.md §2.
 /// Also returns Q3, the generalized force the decorator drive supplies. Single support on a
 /// sticking foot takes the closed-form fast path; every other contact state the KKT system.
+/// The angles enter through `ang` = (sin θ_i, cos θ_i) of the state (q̇ = `qd`).
 pub fn accelerations(
     p: &Params,
     ground: &Ground,
-    q: &Vector5<f64>,
+    ang: &Angles,
     qd: &Vector5<f64>,
     theta3_dd: f64,
     feet: [Contact; 2],
@@ -160,19 +160,28 @@ pub fn accelerations(
     let stance = match feet {
         [Contact::Stick, Contact::Off] => 0,
         [Contact::Off, Contact::Stick] => 1,
-        [Contact::Stick, Contact::Stick] => return rigid_arch(p, ground, q, qd, theta3_dd),
-        _ => return accelerations_kkt(p, ground, q, qd, theta3_dd, feet),
+        [Contact::Stick, Contact::Stick] => return rigid_arch(p, ground, ang, qd, theta3_dd),
+        _ => return accelerations_kkt(p, ground, ang, qd, theta3_dd, feet),
     };
-    let (st, sw) = if stance == 0 { (2, 3) } else { (3, 2) };
-    let ss = single_support(p, q[st], q[sw], q[4], qd[st], qd[sw], qd[4], theta3_dd);
+    let sw = 1 - stance;
+    let ss = single_support(
+        p,
+        ang,
+        stance,
+        sw,
+        qd[2 + stance],
+        qd[2 + sw],
+        qd[4],
+        theta3_dd,
+    );
     let mut qdd_f = Vector4::zeros();
-    qdd_f[st] = ss.theta_dd[0];
-    qdd_f[sw] = ss.theta_dd[1];
+    qdd_f[2 + stance] = ss.theta_dd[0];
+    qdd_f[2 + sw] = ss.theta_dd[1];
     if stance == 1 {
         // Foot A hangs from the hip: p_A = p_B + l u(θ2) − l u(θ1).
         let l = p.l();
-        let a = l * (qdd_f[3] * u_prime(q[3]) - qd[3] * qd[3] * u(q[3]))
-            - l * (qdd_f[2] * u_prime(q[2]) - qd[2] * qd[2] * u(q[2]));
+        let a = l * (qdd_f[3] * ang.u_prime(1) - qd[3] * qd[3] * ang.u(1))
+            - l * (qdd_f[2] * ang.u_prime(0) - qd[2] * qd[2] * ang.u(0));
         qdd_f[0] = a[0];
         qdd_f[1] = a[1];
     }
@@ -191,16 +200,16 @@ pub fn accelerations(
 fn rigid_arch(
     p: &Params,
     ground: &Ground,
-    q: &Vector5<f64>,
+    ang: &Angles,
     qd: &Vector5<f64>,
     theta3_dd: f64,
 ) -> Option<(ContactSolution, f64)> {
-    let d = mass_matrix(p, q);
-    let h = coriolis(p, q, qd);
-    let g = gravity(p, q);
+    let d = mass_matrix(p, ang);
+    let h = coriolis(p, ang, qd);
+    let g = gravity(p, ang);
     let r: [f64; 5] = std::array::from_fn(|i| d[(i, 4)] * theta3_dd + h[i] + g[i]);
     let l = p.l();
-    let (a1, a2) = (l * u_prime(q[2]), -l * u_prime(q[3]));
+    let (a1, a2) = (l * ang.u_prime(0), -l * ang.u_prime(1));
     let det = a1[0] * a2[1] - a1[1] * a2[0];
     if det.abs() < 1e-12 * l * l {
         return None;
@@ -223,15 +232,15 @@ fn rigid_arch(
 pub fn accelerations_kkt(
     p: &Params,
     ground: &Ground,
-    q: &Vector5<f64>,
+    ang: &Angles,
     qd: &Vector5<f64>,
     theta3_dd: f64,
     feet: [Contact; 2],
 ) -> Option<(ContactSolution, f64)> {
-    let d = mass_matrix(p, q);
-    let h = coriolis(p, q, qd);
-    let g = gravity(p, q);
-    let (a, rows) = assemble(p, ground, q, feet);
+    let d = mass_matrix(p, ang);
+    let h = coriolis(p, ang, qd);
+    let g = gravity(p, ang);
+    let (a, rows) = assemble(p, ground, ang, feet);
     let mut rhs = SVector::<f64, 8>::zeros();
     for i in 0..4 {
         rhs[i] = -d[(i, 4)] * theta3_dd - h[i] - g[i];
@@ -239,7 +248,7 @@ pub fn accelerations_kkt(
     let qd_f = qd.fixed_rows::<4>(0);
     for (k, contact) in feet.iter().enumerate() {
         if contact.on_ground() {
-            let bias = foot_bias(p, q, qd, k);
+            let bias = foot_bias(p, ang, qd, k);
             let (bt, bn) = (ground.t.dot(&bias), ground.n.dot(&bias));
             if *contact == Contact::Stick {
                 rhs[4 + 2 * k] = -bt;
@@ -263,13 +272,13 @@ pub fn accelerations_kkt(
 pub fn impulse_response(
     p: &Params,
     ground: &Ground,
-    q: &Vector5<f64>,
+    ang: &Angles,
     qd_minus: &Vector5<f64>,
     feet: [Contact; 2],
     hip_impulse: Vector2<f64>,
 ) -> Option<ContactSolution> {
-    let (a, rows) = assemble(p, ground, q, feet);
-    let j_hip = super::dynamics::hip_jacobian(p, q);
+    let (a, rows) = assemble(p, ground, ang, feet);
+    let j_hip = super::dynamics::hip_jacobian(p, ang);
     let gen = j_hip.transpose() * hip_impulse;
     let mut rhs = SVector::<f64, 8>::zeros();
     for i in 0..4 {
@@ -292,11 +301,11 @@ pub fn impulse_response(
 pub fn foot_velocity(
     p: &Params,
     ground: &Ground,
-    q: &Vector5<f64>,
+    ang: &Angles,
     qd: &Vector5<f64>,
     foot: usize,
 ) -> Vector2<f64> {
-    let v = foot_jacobian(p, q, foot) * qd;
+    let v = foot_jacobian(p, ang, foot) * qd;
     Vector2::new(ground.t.dot(&v), ground.n.dot(&v))
 }
 
@@ -304,12 +313,12 @@ pub fn foot_velocity(
 pub fn foot_acceleration(
     p: &Params,
     ground: &Ground,
-    q: &Vector5<f64>,
+    ang: &Angles,
     qd: &Vector5<f64>,
     qdd: &Vector5<f64>,
     foot: usize,
 ) -> Vector2<f64> {
-    let a = foot_jacobian(p, q, foot) * qdd + foot_bias(p, q, qd, foot);
+    let a = foot_jacobian(p, ang, foot) * qdd + foot_bias(p, ang, qd, foot);
     Vector2::new(ground.t.dot(&a), ground.n.dot(&a))
 }
 
@@ -338,8 +347,9 @@ mod tests {
                     [Contact::Stick, Contact::Off],
                     [Contact::Off, Contact::Stick],
                 ] {
-                    let (fast, q3f) = accelerations(&p, &gr, &q, &qd, th3dd, feet).unwrap();
-                    let (slow, q3s) = accelerations_kkt(&p, &gr, &q, &qd, th3dd, feet).unwrap();
+                    let a = Angles::of(&q);
+                    let (fast, q3f) = accelerations(&p, &gr, &a, &qd, th3dd, feet).unwrap();
+                    let (slow, q3s) = accelerations_kkt(&p, &gr, &a, &qd, th3dd, feet).unwrap();
                     let scale = 1.0 + slow.qdd_f.norm();
                     assert!(
                         (fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale,

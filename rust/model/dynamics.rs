@@ -7,17 +7,20 @@
 use nalgebra::{Matrix2x5, Matrix5, Vector2, Vector5};
 
 use super::params::Params;
+use super::trig::{sin_cos, Angles};
 
 /// u(θ) = (sin θ, cos θ): the unit vector at angle θ clockwise from the upward vertical.
 #[inline(always)]
 pub fn u(theta: f64) -> Vector2<f64> {
-    Vector2::new(theta.sin(), theta.cos())
+    let (s, c) = sin_cos(theta);
+    Vector2::new(s, c)
 }
 
 /// u'(θ) = du/dθ = (cos θ, −sin θ).
 #[inline(always)]
 pub fn u_prime(theta: f64) -> Vector2<f64> {
-    Vector2::new(theta.cos(), -theta.sin())
+    let (s, c) = sin_cos(theta);
+    Vector2::new(c, -s)
 }
 
 /// The ground line y = −x tan γ: tangent t = (cos γ, −sin γ), normal n = (sin γ, cos γ).
@@ -57,16 +60,21 @@ pub struct Points {
 
 /// MODEL.md §1: hip = pA + l u(θ1); foot B = hip − l u(θ2); leg COMs and decorator COM.
 pub fn points(p: &Params, q: &Vector5<f64>) -> Points {
+    points_at(p, q, &Angles::of(q))
+}
+
+/// [`points`] with the angles' trigonometry given.
+pub fn points_at(p: &Params, q: &Vector5<f64>, a: &Angles) -> Points {
     let l = p.l();
     let foot_a = Vector2::new(q[0], q[1]);
-    let hip = foot_a + l * u(q[2]);
+    let hip = foot_a + l * a.u(0);
     Points {
         foot_a,
-        foot_b: hip - l * u(q[3]),
+        foot_b: hip - l * a.u(1),
         hip,
-        com_leg_a: foot_a + p.a * u(q[2]),
-        com_leg_b: hip - p.b * u(q[3]),
-        com_torso: hip + p.l_torso * u(q[4]),
+        com_leg_a: foot_a + p.a * a.u(0),
+        com_leg_b: hip - p.b * a.u(1),
+        com_torso: hip + p.l_torso * a.u(2),
     }
 }
 
@@ -84,22 +92,23 @@ fn c_moment(p: &Params) -> f64 {
 }
 
 /// D(q) = Σ_bodies (m JᵀJ + I J_ωᵀJ_ω), written entry by entry as MODEL.md §2.
-pub fn mass_matrix(p: &Params, q: &Vector5<f64>) -> Matrix5<f64> {
-    let (t1, t2, t3) = (q[2], q[3], q[4]);
+/// The angles enter through `a` = (sin θ_i, cos θ_i), i = 1, 2, 3 (the same for the functions below).
+pub fn mass_matrix(p: &Params, a: &Angles) -> Matrix5<f64> {
+    let (s, co) = (&a.s, &a.c);
     let l = p.l();
     let m = p.total_mass();
     let c = c_moment(p);
     let mb = p.m_leg * p.b;
     let mt = p.m_torso * p.l_torso;
-    let d02 = c * t1.cos();
-    let d12 = -c * t1.sin();
-    let d03 = -mb * t2.cos();
-    let d13 = mb * t2.sin();
-    let d04 = mt * t3.cos();
-    let d14 = -mt * t3.sin();
+    let d02 = c * co[0];
+    let d12 = -c * s[0];
+    let d03 = -mb * co[1];
+    let d13 = mb * s[1];
+    let d04 = mt * co[2];
+    let d14 = -mt * s[2];
     let d22 = p.m_leg * p.a * p.a + (p.m_hip + p.m_leg + p.m_torso) * l * l + p.i_leg;
-    let d23 = -mb * l * (t1 - t2).cos();
-    let d24 = mt * l * (t1 - t3).cos();
+    let d23 = -mb * l * a.cos_diff(0, 1);
+    let d24 = mt * l * a.cos_diff(0, 2);
     let d33 = p.m_leg * p.b * p.b + p.i_leg;
     let d44 = p.m_torso * p.l_torso * p.l_torso + p.i_torso;
     #[rustfmt::skip]
@@ -116,36 +125,36 @@ pub fn mass_matrix(p: &Params, q: &Vector5<f64>) -> Matrix5<f64> {
 /// h = C(q, q̇)q̇. For point-mass bodies at pA + Σ r_i u(θ_i) this is Σ m Jᵀ(J̇q̇) with the
 /// centripetal accelerations J̇q̇ = −Σ r_i θ̇_i² u(θ_i) (the rotational Jacobians are constant).
 /// Equal to the Christoffel-symbol form (checked in the tests).
-pub fn coriolis(p: &Params, q: &Vector5<f64>, qd: &Vector5<f64>) -> Vector5<f64> {
-    let (t1, t2, t3) = (q[2], q[3], q[4]);
+pub fn coriolis(p: &Params, a: &Angles, qd: &Vector5<f64>) -> Vector5<f64> {
+    let (s, co) = (&a.s, &a.c);
     let (w1, w2, w3) = (qd[2] * qd[2], qd[3] * qd[3], qd[4] * qd[4]);
     let l = p.l();
     let c = c_moment(p);
     let mb = p.m_leg * p.b;
     let mt = p.m_torso * p.l_torso;
     Vector5::new(
-        -c * w1 * t1.sin() + mb * w2 * t2.sin() - mt * w3 * t3.sin(),
-        -c * w1 * t1.cos() + mb * w2 * t2.cos() - mt * w3 * t3.cos(),
-        mb * l * w2 * (t2 - t1).sin() - mt * l * w3 * (t3 - t1).sin(),
-        mb * l * w1 * (t1 - t2).sin(),
-        -mt * l * w1 * (t1 - t3).sin(),
+        -c * w1 * s[0] + mb * w2 * s[1] - mt * w3 * s[2],
+        -c * w1 * co[0] + mb * w2 * co[1] - mt * w3 * co[2],
+        mb * l * w2 * a.sin_diff(1, 0) - mt * l * w3 * a.sin_diff(2, 0),
+        mb * l * w1 * a.sin_diff(0, 1),
+        -mt * l * w1 * a.sin_diff(0, 2),
     )
 }
 
 /// G = ∂V/∂q with V = g Σ m y_COM (MODEL.md §2).
-pub fn gravity(p: &Params, q: &Vector5<f64>) -> Vector5<f64> {
+pub fn gravity(p: &Params, a: &Angles) -> Vector5<f64> {
     let g = p.g;
     Vector5::new(
         0.0,
         g * p.total_mass(),
-        -g * c_moment(p) * q[2].sin(),
-        g * p.m_leg * p.b * q[3].sin(),
-        -g * p.m_torso * p.l_torso * q[4].sin(),
+        -g * c_moment(p) * a.s[0],
+        g * p.m_leg * p.b * a.s[1],
+        -g * p.m_torso * p.l_torso * a.s[2],
     )
 }
 
 /// ∂p_foot/∂q (world x, y rows) for foot 0 = A, 1 = B.
-pub fn foot_jacobian(p: &Params, q: &Vector5<f64>, foot: usize) -> Matrix2x5<f64> {
+pub fn foot_jacobian(p: &Params, a: &Angles, foot: usize) -> Matrix2x5<f64> {
     if foot == 0 {
         #[rustfmt::skip]
         let j = Matrix2x5::new(
@@ -155,7 +164,7 @@ pub fn foot_jacobian(p: &Params, q: &Vector5<f64>, foot: usize) -> Matrix2x5<f64
         j
     } else {
         let l = p.l();
-        let (a1, a2) = (l * u_prime(q[2]), l * u_prime(q[3]));
+        let (a1, a2) = (l * a.u_prime(0), l * a.u_prime(1));
         #[rustfmt::skip]
         let j = Matrix2x5::new(
             1.0, 0.0, a1[0], -a2[0], 0.0,
@@ -166,18 +175,18 @@ pub fn foot_jacobian(p: &Params, q: &Vector5<f64>, foot: usize) -> Matrix2x5<f64
 }
 
 /// J̇ q̇ of a foot: its acceleration at q̈ = 0.
-pub fn foot_bias(p: &Params, q: &Vector5<f64>, qd: &Vector5<f64>, foot: usize) -> Vector2<f64> {
+pub fn foot_bias(p: &Params, a: &Angles, qd: &Vector5<f64>, foot: usize) -> Vector2<f64> {
     if foot == 0 {
         Vector2::zeros()
     } else {
         let l = p.l();
-        -l * qd[2] * qd[2] * u(q[2]) + l * qd[3] * qd[3] * u(q[3])
+        -l * qd[2] * qd[2] * a.u(0) + l * qd[3] * qd[3] * a.u(1)
     }
 }
 
 /// ∂p_hip/∂q.
-pub fn hip_jacobian(p: &Params, q: &Vector5<f64>) -> Matrix2x5<f64> {
-    let a1 = p.l() * u_prime(q[2]);
+pub fn hip_jacobian(p: &Params, a: &Angles) -> Matrix2x5<f64> {
+    let a1 = p.l() * a.u_prime(0);
     #[rustfmt::skip]
     let j = Matrix2x5::new(
         1.0, 0.0, a1[0], 0.0, 0.0,
@@ -188,7 +197,7 @@ pub fn hip_jacobian(p: &Params, q: &Vector5<f64>) -> Matrix2x5<f64> {
 
 /// Kinetic energy ½ q̇ᵀ D q̇ [J].
 pub fn kinetic_energy(p: &Params, q: &Vector5<f64>, qd: &Vector5<f64>) -> f64 {
-    0.5 * qd.dot(&(mass_matrix(p, q) * qd))
+    0.5 * qd.dot(&(mass_matrix(p, &Angles::of(q)) * qd))
 }
 
 /// Potential energy V = g Σ m y_COM [J] (zero at y = 0 of the world frame).
@@ -260,7 +269,8 @@ mod tests {
             let dd = |k: usize| {
                 let mut e = Vector5::zeros();
                 e[k] = eps;
-                (mass_matrix(&p, &(q + e)) - mass_matrix(&p, &(q - e))) / (2.0 * eps)
+                (mass_matrix(&p, &Angles::of(&(q + e))) - mass_matrix(&p, &Angles::of(&(q - e))))
+                    / (2.0 * eps)
             };
             let dks: Vec<Matrix5<f64>> = (0..5).map(dd).collect();
             let mut h = Vector5::zeros();
@@ -271,7 +281,7 @@ mod tests {
                     }
                 }
             }
-            let hc = coriolis(&p, &q, &qd);
+            let hc = coriolis(&p, &Angles::of(&q), &qd);
             assert!((h - hc).norm() < 1e-6 * (1.0 + h.norm()), "{h} vs {hc}");
         }
     }
@@ -281,7 +291,7 @@ mod tests {
         for seed in 0..20 {
             let (p, q, _) = random_state(seed);
             let eps = 1e-6;
-            let g = gravity(&p, &q);
+            let g = gravity(&p, &Angles::of(&q));
             for k in 0..5 {
                 let mut e = Vector5::zeros();
                 e[k] = eps;
@@ -303,12 +313,12 @@ mod tests {
             let eps = 1e-5;
             let pos = |q: &Vector5<f64>| points(&p, q).foot_b;
             let v = (pos(&(q + eps * qd)) - pos(&(q - eps * qd))) / (2.0 * eps);
-            assert!((foot_jacobian(&p, &q, 1) * qd - v).norm() < 1e-8);
+            assert!((foot_jacobian(&p, &Angles::of(&q), 1) * qd - v).norm() < 1e-8);
             let acc = (pos(&(q + eps * qd)) - 2.0 * pos(&q) + pos(&(q - eps * qd))) / (eps * eps);
             assert!(
-                (foot_bias(&p, &q, &qd, 1) - acc).norm() < 1e-4,
+                (foot_bias(&p, &Angles::of(&q), &qd, 1) - acc).norm() < 1e-4,
                 "{}",
-                foot_bias(&p, &q, &qd, 1) - acc
+                foot_bias(&p, &Angles::of(&q), &qd, 1) - acc
             );
         }
     }

@@ -6,4 +6,5 @@ pub mod decorator;
 pub mod dynamics;
 pub mod params;
 pub mod single_support;
+pub mod trig;
 pub mod walker;

@@ -10,6 +10,7 @@
 use nalgebra::Vector2;
 
 use super::params::Params;
+use super::trig::Angles;
 
 /// Accelerations and the stance foot's ground force in single support.
 #[derive(Clone, Copy, Debug)]
@@ -22,34 +23,29 @@ pub struct SingleSupport {
     pub q3: f64,
 }
 
-/// Solves single support for stance angle `st`, swing angle `sw`, decorator θ3, their rates
-/// and the prescribed θ̈3.
+/// Solves single support: stance leg index `st` and swing leg `sw` into `a` (0 = θ1, 1 = θ2),
+/// their rates, θ̇3 and the prescribed θ̈3.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn single_support(
     p: &Params,
-    st: f64,
-    sw: f64,
-    th3: f64,
+    a: &Angles,
+    st: usize,
+    sw: usize,
     w_st: f64,
     w_sw: f64,
     w3: f64,
     th3_dd: f64,
 ) -> SingleSupport {
     let l = p.l();
-    let (s_st, c_st) = st.sin_cos();
-    let (s_sw, c_sw) = sw.sin_cos();
-    // Without a decorator every θ3 term carries m_torso: skip its trigonometry.
-    let (s_3, c_3) = if p.m_torso == 0.0 {
-        (0.0, 1.0)
-    } else {
-        th3.sin_cos()
-    };
+    let (s_st, c_st) = (a.s[st], a.c[st]);
+    let (s_sw, c_sw) = (a.s[sw], a.c[sw]);
+    let (s_3, c_3) = (a.s[2], a.c[2]);
     // Differences by identities: cos(st − sw), sin(st − sw), cos(st − θ3), sin(θ3 − st).
-    let c_d = c_st * c_sw + s_st * s_sw;
-    let s_d = s_st * c_sw - c_st * s_sw;
-    let c_d3 = c_st * c_3 + s_st * s_3;
-    let s_3d = s_3 * c_st - c_3 * s_st;
+    let c_d = a.cos_diff(st, sw);
+    let s_d = a.sin_diff(st, sw);
+    let c_d3 = a.cos_diff(st, 2);
+    let s_3d = a.sin_diff(2, st);
     let m_up = p.m_hip + p.m_leg + p.m_torso;
     let c = p.m_leg * p.a + m_up * l;
     let mb = p.m_leg * p.b;

@@ -9,9 +9,10 @@ use super::contact::{
 };
 use super::decorator::Decorator;
 use super::dynamics::{
-    hip_jacobian, kinetic_energy, mass_matrix, points, potential_energy, u, u_prime, Ground,
+    hip_jacobian, kinetic_energy, mass_matrix, points, potential_energy, u_prime, Ground,
 };
 use super::params::Params;
+use super::trig::{sin_cos, Angles};
 use crate::hybrid::{GuardSet, HybridSystem, Jump};
 
 /// Dimension of the continuous state x.
@@ -28,6 +29,12 @@ pub const IX_W_FRICTION: usize = 12;
 /// Extended coordinates q = (xA, yA, θ1, θ2, θ3) of x.
 pub fn q_of(x: &[f64; NX]) -> Vector5<f64> {
     Vector5::new(x[0], x[1], x[2], x[3], x[IX_TH3])
+}
+
+/// sin and cos of θ1, θ2, θ3 of x.
+#[inline]
+pub fn angles(x: &[f64; NX]) -> Angles {
+    Angles::new(x[2], x[3], x[IX_TH3])
 }
 
 /// Extended velocities q̇ of x.
@@ -332,11 +339,23 @@ impl Walker {
         t: f64,
         x: &[f64; NX],
     ) -> Option<(ContactSolution, f64)> {
+        self.solve_at(feet, t, x, &angles(x))
+    }
+
+    /// [`Walker::solve`] with the state's trigonometry `ang` given.
+    fn solve_at(
+        &self,
+        feet: [Contact; 2],
+        t: f64,
+        x: &[f64; NX],
+        ang: &Angles,
+    ) -> Option<(ContactSolution, f64)> {
+        let qd = qd_of(x);
         accelerations(
             &self.params,
             &self.ground,
-            &q_of(x),
-            &qd_of(x),
+            ang,
+            &qd,
             self.theta3_dd(t, x),
             feet,
         )
@@ -344,12 +363,15 @@ impl Walker {
 
     /// Heights of foot A, foot B and the hip above the ground, and s(B) − s(A).
     pub fn heights(&self, x: &[f64; NX]) -> (f64, f64, f64, f64) {
-        // Only the legs' points: hip = pA + l u(θ1), foot B = hip − l u(θ2) (two sin_cos,
-        // where `points` would also place the decorator; this runs at every step end).
+        self.heights_at(x, &angles(x))
+    }
+
+    /// [`Walker::heights`] with the state's trigonometry `ang` given.
+    fn heights_at(&self, x: &[f64; NX], ang: &Angles) -> (f64, f64, f64, f64) {
         let l = self.params.l();
         let foot_a = Vector2::new(x[0], x[1]);
-        let hip = foot_a + l * u(x[2]);
-        let foot_b = hip - l * u(x[3]);
+        let hip = foot_a + l * ang.u(0);
+        let foot_b = hip - l * ang.u(1);
         let gr = &self.ground;
         (
             gr.height(&foot_a),
@@ -395,16 +417,21 @@ impl Walker {
                 }
             }
         }
-        let (u1, u2) = (u(x[2]), u(x[3]));
-        let (u1p, u2p) = (u_prime(x[2]), u_prime(x[3]));
-        // Offset foot B − foot A and its rate, given the angles.
-        let dp = l * (u1 - u2);
-        let dv = l * (x[6] * u1p - x[7] * u2p);
+        // Offset foot B − foot A and its rate, given the angles (not needed on a sticking A).
+        let offset = |x: &[f64; NX]| {
+            let (s1, c1) = sin_cos(x[2]);
+            let (s2, c2) = sin_cos(x[3]);
+            let dp = l * Vector2::new(s1 - s2, c1 - c2);
+            let dv = l * Vector2::new(x[6] * c1 - x[7] * c2, -x[6] * s1 + x[7] * s2);
+            (dp, dv)
+        };
         let (pa, va) = if mode.feet[0] == Contact::Stick {
             (mode.anchor[0], Vector2::zeros())
         } else if mode.feet[1] == Contact::Stick {
+            let (dp, dv) = offset(x);
             (mode.anchor[1] - dp, -dv)
         } else {
+            let (dp, dv) = offset(x);
             let mut pa = Vector2::new(x[0], x[1]);
             let mut va = Vector2::new(x[4], x[5]);
             if on[0] {
@@ -450,6 +477,7 @@ impl Walker {
     ) -> Option<[Contact; 2]> {
         let q = q_of(x);
         let qd = qd_of(x);
+        let ang = Angles::of(&q);
         let (p, gr) = (&self.params, &self.ground);
         let current = self.solve(feet, t, x);
         let mut options = [[Contact::Off; 4]; 2];
@@ -543,18 +571,18 @@ impl Walker {
                     }
                     let lam = sol.lambda[k];
                     match cand[k] {
-                        Contact::Off => foot_acceleration(p, gr, &q, &qd, &qdd, k)[1] >= -at,
+                        Contact::Off => foot_acceleration(p, gr, &ang, &qd, &qdd, k)[1] >= -at,
                         Contact::Stick => {
                             // Sticking needs the foot at rest along the ground.
-                            let vt = foot_velocity(p, gr, &q, &qd, k)[0];
+                            let vt = foot_velocity(p, gr, &ang, &qd, k)[0];
                             vt.abs() <= REST_SPEED
                                 && lam[1] >= -ft
                                 && (self.opts.contact == ContactModel::Stick
                                     || lam[0].abs() <= p.mu * lam[1] + ft)
                         }
                         Contact::Slide(s) => {
-                            let vt = foot_velocity(p, gr, &q, &qd, k)[0];
-                            let at_t = foot_acceleration(p, gr, &q, &qd, &qdd, k)[0];
+                            let vt = foot_velocity(p, gr, &ang, &qd, k)[0];
+                            let at_t = foot_acceleration(p, gr, &ang, &qd, &qdd, k)[0];
                             lam[1] >= -ft
                                 && (if vt.abs() > 1e-9 {
                                     vt * f64::from(s) > 0.0
@@ -585,6 +613,7 @@ impl Walker {
         let (p, gr) = (&self.params, &self.ground);
         let q = q_of(x);
         let qd_m = qd_of(x);
+        let ang = Angles::of(&q);
         let candidate = [
             mode.feet[0].on_ground() || striking == Some(0),
             mode.feet[1].on_ground() || striking == Some(1),
@@ -615,7 +644,7 @@ impl Walker {
             for &c0 in opts_k(0) {
                 for &c1 in opts_k(1) {
                     let cand = [c0, c1];
-                    let Some(sol) = impulse_response(p, gr, &q, &qd_m, cand, hip_impulse) else {
+                    let Some(sol) = impulse_response(p, gr, &ang, &qd_m, cand, hip_impulse) else {
                         continue;
                     };
                     let mut qd_p = qd_m;
@@ -628,7 +657,7 @@ impl Walker {
                             return true;
                         }
                         let lam = sol.lambda[k];
-                        let v = foot_velocity(p, gr, &q, &qd_p, k);
+                        let v = foot_velocity(p, gr, &ang, &qd_p, k);
                         match cand[k] {
                             Contact::Off => v[1] >= -tol,
                             Contact::Stick => {
@@ -668,7 +697,7 @@ impl Walker {
                 violation = true;
                 (
                     cand,
-                    impulse_response(p, gr, &q, &qd_m, cand, hip_impulse).expect("solved above"),
+                    impulse_response(p, gr, &ang, &qd_m, cand, hip_impulse).expect("solved above"),
                 )
             }
             // Stick model, no sticking set at all (sticking would need the ground to pull):
@@ -693,7 +722,7 @@ impl Walker {
             let mut forced = feet;
             for k in 0..2 {
                 if feet[k] == Contact::Off && candidate[k] {
-                    let vn = foot_velocity(p, gr, &q, &qd_p, k)[1];
+                    let vn = foot_velocity(p, gr, &ang, &qd_p, k)[1];
                     if vn < self.opts.zeno_speed {
                         forced[k] = Contact::Stick;
                         zeno = true;
@@ -719,7 +748,7 @@ impl Walker {
                         std::slice::from_ref(&feet[1])
                     } {
                         let cand = [c0, c1];
-                        if let Some(s) = impulse_response(p, gr, &q, &qd_m, cand, hip_impulse) {
+                        if let Some(s) = impulse_response(p, gr, &ang, &qd_m, cand, hip_impulse) {
                             let cone = (0..2).all(|k| match cand[k] {
                                 Contact::Stick => {
                                     s.lambda[k][1] >= -pull
@@ -735,7 +764,7 @@ impl Walker {
                                     for i in 0..4 {
                                         qd_p[i] += s.qdd_f[i];
                                     }
-                                    foot_velocity(p, gr, &q, &qd_p, k)[0] * f64::from(sg) >= -tol
+                                    foot_velocity(p, gr, &ang, &qd_p, k)[0] * f64::from(sg) >= -tol
                                 }
                                 Contact::Off => true,
                             });
@@ -763,15 +792,15 @@ impl Walker {
         for i in 0..4 {
             qd_p[i] += sol.qdd_f[i];
         }
-        let d = mass_matrix(p, &q);
+        let d = mass_matrix(p, &ang);
         let drive_impulse: f64 = (0..4).map(|i| d[(4, i)] * sol.qdd_f[i]).sum();
-        let j_hip = hip_jacobian(p, &q);
+        let j_hip = hip_jacobian(p, &ang);
         let v_hip_mean = 0.5 * (j_hip * qd_m + j_hip * qd_p);
         let mut loss = 0.0;
         for k in 0..2 {
             if feet[k].on_ground() {
-                let vm = foot_velocity(p, gr, &q, &qd_m, k);
-                let vp = foot_velocity(p, gr, &q, &qd_p, k);
+                let vm = foot_velocity(p, gr, &ang, &qd_m, k);
+                let vp = foot_velocity(p, gr, &ang, &qd_p, k);
                 loss -= sol.lambda[k].dot(&(0.5 * (vm + vp)));
             }
         }
@@ -901,9 +930,10 @@ impl HybridSystem<NX> for Walker {
 
     fn flow(&self, mode: &Mode, t: f64, x: &[f64; NX], dx: &mut [f64; NX]) -> bool {
         let th3dd = self.theta3_dd(t, x);
-        let q = q_of(x);
+        let ang = angles(x);
         let qd = qd_of(x);
-        let Some((sol, q3)) = accelerations(&self.params, &self.ground, &q, &qd, th3dd, mode.feet)
+        let Some((sol, q3)) =
+            accelerations(&self.params, &self.ground, &ang, &qd, th3dd, mode.feet)
         else {
             return false;
         };
@@ -919,7 +949,7 @@ impl HybridSystem<NX> for Walker {
         let mut friction = 0.0;
         for k in 0..2 {
             if let Contact::Slide(_) = mode.feet[k] {
-                let vt = foot_velocity(&self.params, &self.ground, &q, &qd, k)[0];
+                let vt = foot_velocity(&self.params, &self.ground, &ang, &qd, k)[0];
                 friction -= sol.lambda[k][0] * vt;
             }
         }
@@ -956,13 +986,13 @@ impl HybridSystem<NX> for Walker {
     fn guard_values(&self, mode: &Mode, t: f64, x: &[f64; NX], out: &mut [f64]) {
         let guards = self.guards(mode);
         let needs_forces = mode.feet.iter().any(|c| c.on_ground());
+        let ang = angles(x);
         let sol = if needs_forces {
-            self.solve(mode.feet, t, x).map(|s| s.0)
+            self.solve_at(mode.feet, t, x, &ang).map(|s| s.0)
         } else {
             None
         };
-        let (h_a, h_b, h_hip, ds) = self.heights(x);
-        let q = q_of(x);
+        let (h_a, h_b, h_hip, ds) = self.heights_at(x, &ang);
         let qd = qd_of(x);
         let mu = self.params.mu;
         for i in 0..guards.len() {
@@ -987,7 +1017,7 @@ impl HybridSystem<NX> for Walker {
                         Contact::Slide(s) => f64::from(s),
                         _ => 1.0,
                     };
-                    s * foot_velocity(&self.params, &self.ground, &q, &qd, k)[0]
+                    s * foot_velocity(&self.params, &self.ground, &ang, &qd, k)[0]
                         + SLIP_REVERSAL_SPEED
                 }
                 GuardId::LegsCrossed => ds,
@@ -1053,10 +1083,14 @@ impl HybridSystem<NX> for Walker {
 
     fn after_step(&self, mode: &mut Mode, t: f64, x: &mut [f64; NX]) {
         self.project(mode, t, x);
-        let (h_a, h_b, _, _) = self.heights(x);
-        for (k, h) in [h_a, h_b].into_iter().enumerate() {
-            if mode.feet[k] == Contact::Off && h > self.opts.arm_height {
-                mode.armed[k] = true;
+        // Arm the touchdown guard of a foot that is off and has risen above arm_height (the
+        // heights are needed only while some foot waits to be armed).
+        if (0..2).any(|k| mode.feet[k] == Contact::Off && !mode.armed[k]) {
+            let (h_a, h_b, _, _) = self.heights(x);
+            for (k, h) in [h_a, h_b].into_iter().enumerate() {
+                if mode.feet[k] == Contact::Off && h > self.opts.arm_height {
+                    mode.armed[k] = true;
+                }
             }
         }
     }

@@ -101,7 +101,9 @@ fn consistent_outcomes(
     for &c0 in options(0) {
         for &c1 in options(1) {
             let feet = [c0, c1];
-            let Some(sol) = impulse_response(p, &walker.ground, q, qd_m, feet, hip_impulse) else {
+            let ang = stepladder_env::model::trig::Angles::of(q);
+            let Some(sol) = impulse_response(p, &walker.ground, &ang, qd_m, feet, hip_impulse)
+            else {
                 println!("singular impulse system for {feet:?} at q = {q:?}");
                 continue;
             };

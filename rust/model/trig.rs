@@ -1,0 +1,189 @@
+//! Trigonometry of the model's angles, computed once per state.
+//!
+//! Every quantity of MODEL.md §1–3 depends on the angles only through u(θ_i) = (sin θ_i,
+//! cos θ_i) and the cosines and sines of their differences, which are products of those. So a
+//! state needs three sine–cosine pairs ([`Angles`]), and every difference follows by the
+//! addition theorems (exact to rounding, ≤ 2 ulp of 1).
+//!
+//! [`sin_cos`] is our own (fdlibm's polynomial kernels after a Cody–Waite reduction by π/2):
+//! measured 3.4× cheaper than the libm call it replaces (which saves and restores the rounding
+//! mode on every call; it was 29 % of a control step), within 1 ulp of it (a test), and the
+//! same bits on every platform, so results do not depend on the C library's version.
+
+/// (sin x, cos x). |error| ≤ 1 ulp for |x| ≤ 1e5 (one-round reduction, plenty for angles);
+/// beyond that, and for non-finite x, the standard library's.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-1;
+    // π/2 = PIO2_1 + PIO2_1T, PIO2_1 with 33 significant bits: k · PIO2_1 is exact for |k| < 2^20.
+    const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
+    const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
+    const TO_INT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52: round to nearest integer
+    if !(x.abs() <= 1e5) {
+        return x.sin_cos();
+    }
+    let k = (x * INV_PIO2 + TO_INT) - TO_INT;
+    let r = x - k * PIO2_1;
+    let w = k * PIO2_1T;
+    let y0 = r - w;
+    let y1 = (r - y0) - w;
+    let (s, c) = (kernel_sin(y0, y1), kernel_cos(y0, y1));
+    // Quadrant n = k mod 4 without branches: odd n swaps sin and cos; n = 2, 3 negate sin,
+    // n = 1, 2 negate cos.
+    let n = k as i64;
+    let (s, c) = if n & 1 == 0 { (s, c) } else { (c, s) };
+    let sign = |negate: bool| f64::from_bits(u64::from(negate) << 63);
+    (
+        f64::from_bits(s.to_bits() ^ sign(n & 2 != 0).to_bits()),
+        f64::from_bits(c.to_bits() ^ sign((n + 1) & 2 != 0).to_bits()),
+    )
+}
+
+/// sin(x + y) for |x| ≤ π/4, |y| ≪ ulp(x) (fdlibm `__kernel_sin`).
+#[inline(always)]
+fn kernel_sin(x: f64, y: f64) -> f64 {
+    const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+    const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+    const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+    const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+    const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+    let z = x * x;
+    let v = z * x;
+    let r = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
+    x - ((z * (0.5 * y - v * r) - y) - v * S1)
+}
+
+/// cos(x + y) for |x| ≤ π/4, |y| ≪ ulp(x) (fdlibm `__kernel_cos`, musl's form).
+#[inline(always)]
+fn kernel_cos(x: f64, y: f64) -> f64 {
+    const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+    const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+    const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+    const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+    const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+    let z = x * x;
+    let w = z * z;
+    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    w + (((1.0 - w) - hz) + (z * r - x * y))
+}
+
+/// sin θ_i and cos θ_i of the three angles θ1, θ2, θ3 of a state (indices 0, 1, 2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Angles {
+    pub s: [f64; 3],
+    pub c: [f64; 3],
+}
+
+impl Angles {
+    /// From θ1, θ2, θ3. A zero θ3 (no decorator) costs nothing.
+    #[inline]
+    pub fn new(th1: f64, th2: f64, th3: f64) -> Self {
+        let (s1, c1) = sin_cos(th1);
+        let (s2, c2) = sin_cos(th2);
+        let (s3, c3) = if th3 == 0.0 { (0.0, 1.0) } else { sin_cos(th3) };
+        Self {
+            s: [s1, s2, s3],
+            c: [c1, c2, c3],
+        }
+    }
+
+    /// Of the extended coordinates q = (xA, yA, θ1, θ2, θ3).
+    #[inline]
+    pub fn of(q: &nalgebra::Vector5<f64>) -> Self {
+        Self::new(q[2], q[3], q[4])
+    }
+
+    /// cos(θ_i − θ_j).
+    #[inline(always)]
+    pub fn cos_diff(&self, i: usize, j: usize) -> f64 {
+        self.c[i] * self.c[j] + self.s[i] * self.s[j]
+    }
+
+    /// sin(θ_i − θ_j).
+    #[inline(always)]
+    pub fn sin_diff(&self, i: usize, j: usize) -> f64 {
+        self.s[i] * self.c[j] - self.c[i] * self.s[j]
+    }
+
+    /// u(θ_i) = (sin θ_i, cos θ_i).
+    #[inline(always)]
+    pub fn u(&self, i: usize) -> nalgebra::Vector2<f64> {
+        nalgebra::Vector2::new(self.s[i], self.c[i])
+    }
+
+    /// u'(θ_i) = (cos θ_i, −sin θ_i).
+    #[inline(always)]
+    pub fn u_prime(&self, i: usize) -> nalgebra::Vector2<f64> {
+        nalgebra::Vector2::new(self.c[i], -self.s[i])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ulp(v: f64) -> f64 {
+        let a = v.abs();
+        f64::from_bits(a.to_bits() + 1) - a
+    }
+
+    /// |fast − libm| ≤ 1 ulp of the result, or ≤ 2^-53 (half an ulp of 1) absolute near a zero
+    /// of sin or cos, where the angles' own rounding (≥ 2^-53 at |θ| ≥ 1) is larger anyway.
+    fn check(x: f64) {
+        let (s, c) = sin_cos(x);
+        let (s0, c0) = x.sin_cos();
+        let tol = |v: f64| ulp(v).max(2f64.powi(-53));
+        assert!((s - s0).abs() <= tol(s0), "sin({x:e}): {s:e} vs {s0:e}");
+        assert!((c - c0).abs() <= tol(c0), "cos({x:e}): {c:e} vs {c0:e}");
+    }
+
+    #[test]
+    fn within_one_ulp_of_libm() {
+        let mut seed = 0x1234_5678_9abc_def0u64;
+        for _ in 0..400_000 {
+            seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            let u = 2.0 * ((seed >> 11) as f64 / (1u64 << 53) as f64) - 1.0;
+            for scale in [1e-3, 1.0, 20.0, 1e5] {
+                check(scale * u);
+            }
+        }
+        // Around multiples of π/4 and π/2, where quadrants change and the reduction cancels.
+        for k in -64..=64 {
+            for base in [std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_4] {
+                let x = f64::from(k) * base;
+                for d in [-1e-12, -1e-15, 0.0, 1e-15, 1e-12] {
+                    check(x + d);
+                }
+            }
+        }
+        for x in [0.0, -0.0, 1e-300, 5e-324, 1e5, -1e5] {
+            check(x);
+        }
+    }
+
+    #[test]
+    fn non_finite_and_large_arguments_fall_back() {
+        assert!(sin_cos(f64::NAN).0.is_nan());
+        assert!(sin_cos(f64::INFINITY).1.is_nan());
+        assert_eq!(sin_cos(1e6), 1e6f64.sin_cos());
+    }
+
+    #[test]
+    fn differences_match_direct_evaluation() {
+        let a = Angles::new(0.7, -1.9, 2.4);
+        let th: [f64; 3] = [0.7, -1.9, 2.4];
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((a.cos_diff(i, j) - (th[i] - th[j]).cos()).abs() < 4e-16);
+                assert!((a.sin_diff(i, j) - (th[i] - th[j]).sin()).abs() < 4e-16);
+            }
+        }
+        assert_eq!(Angles::new(0.1, 0.2, 0.0).s[2], 0.0);
+    }
+}
