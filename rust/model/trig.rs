@@ -12,9 +12,11 @@
 
 /// (sin x, cos x). |error| ≤ 1 ulp for |x| ≤ 1e5 (one-round reduction, plenty for angles);
 /// beyond that, and for non-finite x, the standard library's.
+// fdlibm's constants as it publishes them (21 digits, each rounds to the intended double).
+#[allow(clippy::excessive_precision)]
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-1;
+    const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
     // π/2 = PIO2_1 + PIO2_1T, PIO2_1 with 33 significant bits: k · PIO2_1 is exact for |k| < 2^20.
     const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
     const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
@@ -40,6 +42,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 }
 
 /// sin(x + y) for |x| ≤ π/4, |y| ≪ ulp(x) (fdlibm `__kernel_sin`).
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 fn kernel_sin(x: f64, y: f64) -> f64 {
     const S1: f64 = -1.666_666_666_666_663_243_48e-1;
@@ -55,6 +58,7 @@ fn kernel_sin(x: f64, y: f64) -> f64 {
 }
 
 /// cos(x + y) for |x| ≤ π/4, |y| ≪ ulp(x) (fdlibm `__kernel_cos`, musl's form).
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 fn kernel_cos(x: f64, y: f64) -> f64 {
     const C1: f64 = 4.166_666_666_666_660_190_37e-2;
