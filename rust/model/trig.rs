@@ -21,7 +21,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
     const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
     const TO_INT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52: round to nearest integer
-    if !(x.abs() <= 1e5) {
+    if x.is_nan() || x.abs() > 1e5 {
         return x.sin_cos();
     }
     let k = (x * INV_PIO2 + TO_INT) - TO_INT;
