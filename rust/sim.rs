@@ -209,11 +209,11 @@ impl WalkerSim {
             }
         }
         let t_end = self.z.t + duration;
-        let walker = self.walker;
+        let walker = &self.walker;
         let events = &mut self.events;
         let ledger = &mut self.impulsive;
         let stop = advance(
-            &walker,
+            walker,
             &mut self.z,
             t_end,
             &mut self.integrator,
@@ -484,7 +484,7 @@ impl WalkerSim {
         let g = self.walker.guards(&self.z.mode);
         let mut out = vec![0.0; g.len()];
         self.walker
-            .guard_values(&self.z.mode, self.z.t, &self.z.x, &mut out);
+            .guard_values(&self.z.mode, &g, self.z.t, &self.z.x, None, &mut out);
         out
     }
 }

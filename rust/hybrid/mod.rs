@@ -73,15 +73,43 @@ pub trait HybridSystem<const N: usize> {
     /// What a jump reports (kind, time, impulses, ...).
     type Record;
 
+    /// By-products of a flow evaluation that the guards may reuse at the same (t, x) (the
+    /// walker's contact forces: its liftoff and slip guards are those forces).
+    type Aux: Copy;
+
     /// f_k: writes ẋ = f(t, x) for mode `mode`. Returns `false` when the flow is undefined
     /// (singular contact system, non-finite values).
-    fn flow(&self, mode: &Self::Mode, t: f64, x: &[f64; N], dx: &mut [f64; N]) -> bool;
+    fn flow(&self, mode: &Self::Mode, t: f64, x: &[f64; N], dx: &mut [f64; N]) -> bool {
+        self.flow_aux(mode, t, x, dx).0
+    }
+
+    /// [`HybridSystem::flow`] and its by-products (`None` if the flow failed or has none).
+    fn flow_aux(
+        &self,
+        mode: &Self::Mode,
+        t: f64,
+        x: &[f64; N],
+        dx: &mut [f64; N],
+    ) -> (bool, Option<Self::Aux>);
 
     /// The guards active in `mode`.
     fn guards(&self, mode: &Self::Mode) -> GuardSet<Self::Guard>;
 
-    /// Values s_i(t, x) of every guard of `guards(mode)`, in order, into `out`.
-    fn guard_values(&self, mode: &Self::Mode, t: f64, x: &[f64; N], out: &mut [f64]);
+    /// Values s_i(t, x) of every guard of `guards` (= `guards(mode)`), in order, into `out`.
+    /// `aux`: the by-products of the flow evaluated at this very (t, x), if at hand.
+    fn guard_values(
+        &self,
+        mode: &Self::Mode,
+        guards: &GuardSet<Self::Guard>,
+        t: f64,
+        x: &[f64; N],
+        aux: Option<&Self::Aux>,
+        out: &mut [f64],
+    );
+
+    /// The value of one guard (root finding needs only the one that changed sign). Equal, bit
+    /// for bit, to its entry of [`HybridSystem::guard_values`].
+    fn guard_value(&self, mode: &Self::Mode, guard: Self::Guard, t: f64, x: &[f64; N]) -> f64;
 
     /// Φ_i: the jump at a located crossing of `guard` at (t, x).
     fn jump(

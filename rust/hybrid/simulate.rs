@@ -60,16 +60,28 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     let mut g0 = [0.0; MAX_GUARDS];
     let mut g1 = [0.0; MAX_GUARDS];
     let mut guards = sys.guards(&z.mode);
-    sys.guard_values(&z.mode, z.t, &z.x, &mut g0[..guards.len()]);
+    sys.guard_values(&z.mode, &guards, z.t, &z.x, None, &mut g0[..guards.len()]);
     while z.t < t_end {
         let mode = z.mode;
-        let mut flow = |t: f64, x: &[f64; N], dx: &mut [f64; N]| sys.flow(&mode, t, x, dx);
+        // The by-products of the latest flow evaluation, with its (t, x): the last stage of a
+        // step is usually at the step's end (DOPRI5's FSAL stage, RK4's Hermite slope), where
+        // the guards are evaluated next.
+        let mut last: Option<(f64, [f64; N], S::Aux)> = None;
+        let mut flow = |t: f64, x: &[f64; N], dx: &mut [f64; N]| {
+            let (ok, aux) = sys.flow_aux(&mode, t, x, dx);
+            last = aux.map(|a| (t, *x, a));
+            ok
+        };
         let (t1, x1, dense) = match integ.step(&mut flow, z.t, &z.x, t_end) {
             Ok(s) => s,
             Err(e) => return Stop::Numerical(e),
         };
         let n = guards.len();
-        sys.guard_values(&z.mode, t1, &x1, &mut g1[..n]);
+        let aux = last
+            .as_ref()
+            .filter(|(t, x, _)| *t == t1 && *x == x1)
+            .map(|l| &l.2);
+        sys.guard_values(&z.mode, &guards, t1, &x1, aux, &mut g1[..n]);
         if g1[..n].iter().any(|v| v.is_nan()) {
             return Stop::Numerical(StepError::FlowFailed);
         }
@@ -82,11 +94,8 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
             let mut best: Option<(f64, usize)> = None;
             for i in 0..n {
                 if lo_vals[i] > 0.0 && g1[i] <= 0.0 {
-                    let mut buf = [0.0; MAX_GUARDS];
-                    let mut s = |t: f64| {
-                        sys.guard_values(&z.mode, t, &dense.eval(t), &mut buf[..n]);
-                        buf[i]
-                    };
+                    let id = guards.get(i);
+                    let mut s = |t: f64| sys.guard_value(&z.mode, id, t, &dense.eval(t));
                     let tc = illinois(&mut s, t_lo, lo_vals[i], t1, g1[i], settings.t_tol);
                     if best.is_none_or(|(tb, _)| tc < tb) {
                         best = Some((tc, i));
@@ -98,7 +107,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
             match sys.jump(&z.mode, guards.get(i), tc, &xc) {
                 Jump::Ignore => {
                     t_lo = tc;
-                    sys.guard_values(&z.mode, tc, &xc, &mut lo_vals[..n]);
+                    sys.guard_values(&z.mode, &guards, tc, &xc, None, &mut lo_vals[..n]);
                     // The ignored guard is past its crossing: it must rise before it counts.
                     lo_vals[i] = lo_vals[i].min(0.0);
                 }
@@ -118,7 +127,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
                     // Nothing projected or re-armed: the end values start the next step.
                     g0 = g1;
                 } else {
-                    sys.guard_values(&z.mode, z.t, &z.x, &mut g0[..n]);
+                    sys.guard_values(&z.mode, &guards, z.t, &z.x, None, &mut g0[..n]);
                 }
             }
             Some((tc, Jump::Continue { x, mode, record })) => {
@@ -136,7 +145,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
                 }
                 integ.restart();
                 guards = sys.guards(&z.mode);
-                sys.guard_values(&z.mode, z.t, &z.x, &mut g0[..guards.len()]);
+                sys.guard_values(&z.mode, &guards, z.t, &z.x, None, &mut g0[..guards.len()]);
             }
             Some((
                 tc,

@@ -214,6 +214,19 @@ pub enum GuardId {
     Fall,
 }
 
+impl GuardId {
+    /// The guard is a function of the contact forces (needs the contact system solved).
+    pub fn needs_forces(self) -> bool {
+        matches!(
+            self,
+            GuardId::Liftoff(_)
+                | GuardId::SlipStart(_)
+                | GuardId::FrictionViolation(_)
+                | GuardId::FrictionRestored(_)
+        )
+    }
+}
+
 /// What happened at an event.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EventKind {
@@ -450,6 +463,48 @@ impl Walker {
         if let Some((th, thd)) = self.decorator.exact(t) {
             x[IX_TH3] = th;
             x[IX_TH3D] = thd;
+        }
+    }
+
+    /// s_i of guard `id` at x (MODEL.md §4), given the state's trigonometry and, for the force
+    /// guards, the contact solution (`None`: the contact system is singular, s = NaN).
+    fn guard_at(
+        &self,
+        mode: &Mode,
+        id: GuardId,
+        x: &[f64; NX],
+        ang: &Angles,
+        sol: Option<&ContactSolution>,
+    ) -> f64 {
+        let mu = self.params.mu;
+        let heights = || self.heights_at(x, ang);
+        match id {
+            GuardId::Touchdown(k) => {
+                let (h_a, h_b, _, _) = heights();
+                let h = if k == 0 { h_a } else { h_b };
+                if mode.armed[k] {
+                    h
+                } else {
+                    h + self.opts.sink_depth
+                }
+            }
+            GuardId::Liftoff(k) => sol.map_or(f64::NAN, |s| s.lambda[k][1]),
+            GuardId::SlipStart(k) | GuardId::FrictionViolation(k) => {
+                sol.map_or(f64::NAN, |s| mu * s.lambda[k][1] - s.lambda[k][0].abs())
+            }
+            GuardId::FrictionRestored(k) => {
+                sol.map_or(f64::NAN, |s| s.lambda[k][0].abs() - mu * s.lambda[k][1])
+            }
+            GuardId::SlipStop(k) => {
+                let s = match mode.feet[k] {
+                    Contact::Slide(s) => f64::from(s),
+                    _ => 1.0,
+                };
+                let qd = qd_of(x);
+                s * foot_velocity(&self.params, &self.ground, ang, &qd, k)[0] + SLIP_REVERSAL_SPEED
+            }
+            GuardId::LegsCrossed => heights().3,
+            GuardId::Fall => heights().2 - self.opts.fall_height * self.params.l(),
         }
     }
 
@@ -927,15 +982,22 @@ impl HybridSystem<NX> for Walker {
     type Mode = Mode;
     type Guard = GuardId;
     type Record = Event;
+    type Aux = ContactSolution;
 
-    fn flow(&self, mode: &Mode, t: f64, x: &[f64; NX], dx: &mut [f64; NX]) -> bool {
+    fn flow_aux(
+        &self,
+        mode: &Mode,
+        t: f64,
+        x: &[f64; NX],
+        dx: &mut [f64; NX],
+    ) -> (bool, Option<ContactSolution>) {
         let th3dd = self.theta3_dd(t, x);
         let ang = angles(x);
         let qd = qd_of(x);
         let Some((sol, q3)) =
             accelerations(&self.params, &self.ground, &ang, &qd, th3dd, mode.feet)
         else {
-            return false;
+            return (false, None);
         };
         for i in 0..4 {
             dx[i] = x[IX_QD + i];
@@ -954,7 +1016,7 @@ impl HybridSystem<NX> for Walker {
             }
         }
         dx[IX_W_FRICTION] = friction;
-        true
+        (true, Some(sol))
     }
 
     fn guards(&self, mode: &Mode) -> GuardSet<GuardId> {
@@ -983,47 +1045,35 @@ impl HybridSystem<NX> for Walker {
         g
     }
 
-    fn guard_values(&self, mode: &Mode, t: f64, x: &[f64; NX], out: &mut [f64]) {
-        let guards = self.guards(mode);
-        let needs_forces = mode.feet.iter().any(|c| c.on_ground());
+    fn guard_values(
+        &self,
+        mode: &Mode,
+        guards: &GuardSet<GuardId>,
+        t: f64,
+        x: &[f64; NX],
+        aux: Option<&ContactSolution>,
+        out: &mut [f64],
+    ) {
         let ang = angles(x);
-        let sol = if needs_forces {
+        let needs_forces = (0..guards.len()).any(|i| guards.get(i).needs_forces());
+        let sol = match aux {
+            Some(s) => Some(*s),
+            None if needs_forces => self.solve_at(mode.feet, t, x, &ang).map(|s| s.0),
+            None => None,
+        };
+        for i in 0..guards.len() {
+            out[i] = self.guard_at(mode, guards.get(i), x, &ang, sol.as_ref());
+        }
+    }
+
+    fn guard_value(&self, mode: &Mode, guard: GuardId, t: f64, x: &[f64; NX]) -> f64 {
+        let ang = angles(x);
+        let sol = if guard.needs_forces() {
             self.solve_at(mode.feet, t, x, &ang).map(|s| s.0)
         } else {
             None
         };
-        let (h_a, h_b, h_hip, ds) = self.heights_at(x, &ang);
-        let qd = qd_of(x);
-        let mu = self.params.mu;
-        for i in 0..guards.len() {
-            out[i] = match guards.get(i) {
-                GuardId::Touchdown(k) => {
-                    let h = if k == 0 { h_a } else { h_b };
-                    if mode.armed[k] {
-                        h
-                    } else {
-                        h + self.opts.sink_depth
-                    }
-                }
-                GuardId::Liftoff(k) => sol.map_or(f64::NAN, |s| s.lambda[k][1]),
-                GuardId::SlipStart(k) | GuardId::FrictionViolation(k) => {
-                    sol.map_or(f64::NAN, |s| mu * s.lambda[k][1] - s.lambda[k][0].abs())
-                }
-                GuardId::FrictionRestored(k) => {
-                    sol.map_or(f64::NAN, |s| s.lambda[k][0].abs() - mu * s.lambda[k][1])
-                }
-                GuardId::SlipStop(k) => {
-                    let s = match mode.feet[k] {
-                        Contact::Slide(s) => f64::from(s),
-                        _ => 1.0,
-                    };
-                    s * foot_velocity(&self.params, &self.ground, &ang, &qd, k)[0]
-                        + SLIP_REVERSAL_SPEED
-                }
-                GuardId::LegsCrossed => ds,
-                GuardId::Fall => h_hip - self.opts.fall_height * self.params.l(),
-            };
-        }
+        self.guard_at(mode, guard, x, &ang, sol.as_ref())
     }
 
     fn jump(&self, mode: &Mode, guard: GuardId, t: f64, x: &[f64; NX]) -> Jump<NX, Mode, Event> {

@@ -17,7 +17,7 @@ use nalgebra::{Vector2, Vector5};
 use stepladder_env::hybrid::integrator::{Integrator, Method};
 use stepladder_env::hybrid::simulate::{advance, HybridState, LoopSettings, Stop};
 use stepladder_env::hybrid::{GuardSet, HybridSystem, Jump};
-use stepladder_env::model::contact::Contact;
+use stepladder_env::model::contact::{Contact, ContactSolution};
 use stepladder_env::model::decorator::Decorator;
 use stepladder_env::model::params::Params;
 use stepladder_env::model::walker::{
@@ -310,17 +310,36 @@ impl HybridSystem<NX> for Tap<'_> {
     type Mode = Mode;
     type Guard = GuardId;
     type Record = Event;
+    type Aux = ContactSolution;
 
-    fn flow(&self, mode: &Mode, t: f64, x: &[f64; NX], dx: &mut [f64; NX]) -> bool {
-        self.walker.flow(mode, t, x, dx)
+    fn flow_aux(
+        &self,
+        mode: &Mode,
+        t: f64,
+        x: &[f64; NX],
+        dx: &mut [f64; NX],
+    ) -> (bool, Option<ContactSolution>) {
+        self.walker.flow_aux(mode, t, x, dx)
     }
 
     fn guards(&self, mode: &Mode) -> GuardSet<GuardId> {
         self.walker.guards(mode)
     }
 
-    fn guard_values(&self, mode: &Mode, t: f64, x: &[f64; NX], out: &mut [f64]) {
-        self.walker.guard_values(mode, t, x, out)
+    fn guard_values(
+        &self,
+        mode: &Mode,
+        guards: &GuardSet<GuardId>,
+        t: f64,
+        x: &[f64; NX],
+        aux: Option<&ContactSolution>,
+        out: &mut [f64],
+    ) {
+        self.walker.guard_values(mode, guards, t, x, aux, out)
+    }
+
+    fn guard_value(&self, mode: &Mode, guard: GuardId, t: f64, x: &[f64; NX]) -> f64 {
+        self.walker.guard_value(mode, guard, t, x)
     }
 
     fn jump(&self, mode: &Mode, guard: GuardId, t: f64, x: &[f64; NX]) -> Jump<NX, Mode, Event> {

@@ -1,0 +1,70 @@
+//! Steps the benchmark's compass task (1024 envs, control_dt 0.02 s, 1 thread) a fixed number
+//! of times: a stable workload for `perf stat` / `perf record` while tuning the hot loop.
+//! `cargo run --release --example profile_step -- [steps] [task]`, task: compass | impulse | decorator.
+use stepladder_env::batch::TaskBatch;
+use stepladder_env::model::params::Params;
+use stepladder_env::model::walker::{Gait, ModelOptions};
+use stepladder_env::task::{Actuation, Init, StepOut, TaskConfig, OBS_DIM};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let steps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1000);
+    let task = args.get(2).map_or("compass", |s| s.as_str());
+    let (cfg, amplitude) = match task {
+        "impulse" => (TaskConfig::default(), 0.1),
+        "decorator" => (
+            TaskConfig {
+                params: Params::stepladder(),
+                actuation: Actuation::Decorator,
+                ..TaskConfig::default()
+            },
+            0.1,
+        ),
+        _ => (
+            TaskConfig {
+                params: Params::goswami(),
+                model: ModelOptions {
+                    gait: Gait::Compass,
+                    ..ModelOptions::default()
+                },
+                init: Init::Goswami,
+                control_dt: 0.02,
+                reset_noise: 0.0,
+                ..TaskConfig::default()
+            },
+            0.0,
+        ),
+    };
+    let n = 1024;
+    let mut b = TaskBatch::new(cfg, n, 0, Some(1)).expect("valid config");
+    let act_dim = cfg.act_dim();
+    let mut actions = vec![0.0; n * act_dim];
+    let mut obs = vec![0.0f32; n * OBS_DIM];
+    let mut out = vec![StepOut::default(); n];
+    let mut mask = vec![false; n];
+    let mut lcg: u64 = 0x9E37_79B9_7F4A_7C15;
+    let t0 = std::time::Instant::now();
+    let mut events = 0u64;
+    for _ in 0..steps {
+        for a in actions.iter_mut() {
+            lcg = lcg
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            *a = amplitude * (2.0 * ((lcg >> 11) as f64 / (1u64 << 53) as f64) - 1.0);
+        }
+        b.step(&actions, &mut obs, &mut out);
+        for (m, o) in mask.iter_mut().zip(&out) {
+            *m = o.terminated;
+            events += u64::from(o.n_events);
+        }
+        if mask.iter().any(|&m| m) {
+            b.reset(None, Some(&mask), &mut obs);
+        }
+    }
+    let dt = t0.elapsed().as_secs_f64();
+    println!(
+        "{task}: {:.3} us per env-step, {:.3} events per env-step",
+        dt * 1e6 / (steps * n) as f64,
+        events as f64 / (steps * n) as f64
+    );
+}
