@@ -62,9 +62,11 @@ fn main() {
         }
     }
     let dt = t0.elapsed().as_secs_f64();
+    let evals: u64 = b.envs.iter().map(|e| e.sim.integrator.evaluations).sum();
     println!(
-        "{task}: {:.3} us per env-step, {:.3} events per env-step",
+        "{task}: {:.3} us per env-step, {:.3} events and {:.2} flow evaluations per env-step",
         dt * 1e6 / (steps * n) as f64,
-        events as f64 / (steps * n) as f64
+        events as f64 / (steps * n) as f64,
+        evals as f64 / (steps * n) as f64
     );
 }

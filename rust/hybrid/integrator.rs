@@ -172,6 +172,15 @@ impl Integrator {
         self.fsal = None;
     }
 
+    /// The state moved to `x` at the end time `t` of the last step without changing the flow
+    /// there (see [`crate::hybrid::HybridSystem::after_step`]): the cached last stage is the
+    /// first stage at `x` too.
+    pub fn rebase<const N: usize>(&mut self, t: f64, x: &[f64; N]) {
+        if let Some(c) = self.fsal.as_mut().filter(|c| N <= FSAL_MAX && c.t == t) {
+            c.x[..N].copy_from_slice(x);
+        }
+    }
+
     /// The step size the error controller proposes next [s] (part of a bit-exact snapshot).
     pub fn proposed_step(&self) -> f64 {
         self.h_next
@@ -279,9 +288,11 @@ impl Integrator {
         let h_min = 1e-14 * (1.0 + t.abs());
         let cached = self
             .fsal
-            .filter(|c| N <= FSAL_MAX && c.t == t && c.x[..N] == x[..]);
+            .as_ref()
+            .filter(|c| N <= FSAL_MAX && c.t == t && c.x[..N] == x[..])
+            .map(|c| std::array::from_fn(|i| c.k[i]));
         let k1 = match cached {
-            Some(c) => std::array::from_fn(|i| c.k[i]),
+            Some(k) => k,
             None => self.eval(f, t, x)?,
         };
         let mut h = self.h_next.min(h_max);
@@ -333,7 +344,13 @@ impl Integrator {
             if !err.is_finite() {
                 return Err(StepError::FlowFailed);
             }
-            let fac = (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
+            // fac = 0.9 err^(-1/5) clamped to [0.2, 5]; below err = 1e-4 it is 5 (0.9 · 1e-4^(-1/5)
+            // = 5.68), so the pow (3 % of a control step) is skipped there, same result.
+            let fac = if err < 1e-4 {
+                5.0
+            } else {
+                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+            };
             if err <= 1.0 {
                 self.h_next = (h * fac).min(h_max);
                 let mut c = [[0.0; N]; 5];
@@ -357,14 +374,14 @@ impl Integrator {
                     self.h_next = (h * fac).min(h_max);
                 }
                 if N <= FSAL_MAX {
-                    let mut c = Fsal {
+                    let c = self.fsal.get_or_insert(Fsal {
                         t: t1,
                         x: [0.0; FSAL_MAX],
                         k: [0.0; FSAL_MAX],
-                    };
+                    });
+                    c.t = t1;
                     c.x[..N].copy_from_slice(&y);
                     c.k[..N].copy_from_slice(&k7);
-                    self.fsal = Some(c);
                 }
                 return Ok((
                     t1,

@@ -121,6 +121,9 @@ pub trait HybridSystem<const N: usize> {
     ) -> Jump<N, Self::Mode, Self::Record>;
 
     /// Called after each accepted integration step: projection back onto the constraints of
-    /// the mode (no drift) and updates of the discrete memory (guard arming).
-    fn after_step(&self, mode: &mut Self::Mode, t: f64, x: &mut [f64; N]);
+    /// the mode (no drift) and updates of the discrete memory (guard arming). Returns `true`
+    /// when the flow at the new x is, bit for bit, the flow at the old one (the projection
+    /// moved only coordinates this mode's flow does not read): the integrator's last stage and
+    /// the guards' by-products then stay valid.
+    fn after_step(&self, mode: &mut Self::Mode, t: f64, x: &mut [f64; N]) -> bool;
 }

@@ -122,12 +122,18 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
                 z.t = t1;
                 z.x = x1;
                 let mode_before = z.mode;
-                sys.after_step(&mut z.mode, z.t, &mut z.x);
+                let flow_kept = sys.after_step(&mut z.mode, z.t, &mut z.x);
                 if z.x == x1 && mode_before == z.mode {
                     // Nothing projected or re-armed: the end values start the next step.
                     g0 = g1;
                 } else {
-                    sys.guard_values(&z.mode, &guards, z.t, &z.x, None, &mut g0[..n]);
+                    let aux = if flow_kept {
+                        integ.rebase(z.t, &z.x);
+                        aux
+                    } else {
+                        None
+                    };
+                    sys.guard_values(&z.mode, &guards, z.t, &z.x, aux, &mut g0[..n]);
                 }
             }
             Some((tc, Jump::Continue { x, mode, record })) => {

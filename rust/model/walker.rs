@@ -12,7 +12,7 @@ use super::dynamics::{
     hip_jacobian, kinetic_energy, mass_matrix, points, potential_energy, u_prime, Ground,
 };
 use super::params::Params;
-use super::trig::{sin_cos, Angles};
+use super::trig::Angles;
 use crate::hybrid::{GuardSet, HybridSystem, Jump};
 
 /// Dimension of the continuous state x.
@@ -29,6 +29,13 @@ pub const IX_W_FRICTION: usize = 12;
 /// Extended coordinates q = (xA, yA, θ1, θ2, θ3) of x.
 pub fn q_of(x: &[f64; NX]) -> Vector5<f64> {
     Vector5::new(x[0], x[1], x[2], x[3], x[IX_TH3])
+}
+
+/// d/dt (foot B − foot A) = l (θ̇1 u'(θ1) − θ̇2 u'(θ2)): with foot B sticking, foot A moves at
+/// minus this. One expression for the flow and the projection, so both give the same bits.
+#[inline]
+fn leg_offset_rate(l: f64, ang: &Angles, x: &[f64; NX]) -> Vector2<f64> {
+    l * (x[6] * ang.u_prime(0) - x[7] * ang.u_prime(1))
 }
 
 /// sin and cos of θ1, θ2, θ3 of x.
@@ -432,11 +439,8 @@ impl Walker {
         }
         // Offset foot B − foot A and its rate, given the angles (not needed on a sticking A).
         let offset = |x: &[f64; NX]| {
-            let (s1, c1) = sin_cos(x[2]);
-            let (s2, c2) = sin_cos(x[3]);
-            let dp = l * Vector2::new(s1 - s2, c1 - c2);
-            let dv = l * Vector2::new(x[6] * c1 - x[7] * c2, -x[6] * s1 + x[7] * s2);
-            (dp, dv)
+            let ang = angles(x);
+            (l * (ang.u(0) - ang.u(1)), leg_offset_rate(l, &ang, x))
         };
         let (pa, va) = if mode.feet[0] == Contact::Stick {
             (mode.anchor[0], Vector2::zeros())
@@ -1003,6 +1007,23 @@ impl HybridSystem<NX> for Walker {
             dx[i] = x[IX_QD + i];
             dx[IX_QD + i] = sol.qdd_f[i];
         }
+        // In single support on a sticking foot, foot A's velocity is fixed by the constraint
+        // (zero, or minus the legs' offset rate when B sticks): the flow reads that instead of
+        // x[4..6], so the projection after a step, which sets x[0..2] and x[4..6] to exactly
+        // these values, leaves the flow unchanged (`after_step` reports it; the next step
+        // reuses its first stage and the guards their forces).
+        match mode.feet {
+            [Contact::Stick, Contact::Off] => {
+                dx[0] = 0.0;
+                dx[1] = 0.0;
+            }
+            [Contact::Off, Contact::Stick] => {
+                let v_a = -leg_offset_rate(self.params.l(), &ang, x);
+                dx[0] = v_a[0];
+                dx[1] = v_a[1];
+            }
+            _ => {}
+        }
         dx[IX_TH3] = x[IX_TH3D];
         dx[IX_TH3D] = th3dd;
         let power = q3 * x[IX_TH3D];
@@ -1131,8 +1152,18 @@ impl HybridSystem<NX> for Walker {
         }
     }
 
-    fn after_step(&self, mode: &mut Mode, t: f64, x: &mut [f64; NX]) {
+    fn after_step(&self, mode: &mut Mode, t: f64, x: &mut [f64; NX]) -> bool {
+        let before = *x;
         self.project(mode, t, x);
+        // The single-support flows do not read x[0..2], x[4..6] (see `flow_aux`).
+        let single_stick = matches!(
+            mode.feet,
+            [Contact::Stick, Contact::Off] | [Contact::Off, Contact::Stick]
+        );
+        let flow_kept = single_stick
+            && (0..NX)
+                .filter(|i| ![0, 1, IX_QD, IX_QD + 1].contains(i))
+                .all(|i| x[i] == before[i]);
         // Arm the touchdown guard of a foot that is off and has risen above arm_height (the
         // heights are needed only while some foot waits to be armed).
         if (0..2).any(|k| mode.feet[k] == Contact::Off && !mode.armed[k]) {
@@ -1142,6 +1173,67 @@ impl HybridSystem<NX> for Walker {
                     mode.armed[k] = true;
                 }
             }
+        }
+        flow_kept
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `after_step`'s claim: in single support on a sticking foot the projection moves only
+    /// coordinates the flow does not read, so f(project(x)) = f(x) bit for bit (the integrator
+    /// then reuses its last stage, the guards their forces).
+    #[test]
+    fn single_support_projection_keeps_the_flow() {
+        let mut seed = 11u64;
+        let mut r = || {
+            seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for preset in ["goswami", "stepladder"] {
+            let mut p = Params::preset(preset).unwrap();
+            p.slope = 0.03;
+            let w = Walker::new(p, ModelOptions::default());
+            for feet in [
+                [Contact::Stick, Contact::Off],
+                [Contact::Off, Contact::Stick],
+            ] {
+                for _ in 0..50 {
+                    let mut mode = Mode::new(feet);
+                    mode.armed = [true; 2];
+                    let mut x = [0.0; NX];
+                    for v in x.iter_mut().take(10) {
+                        *v = r();
+                    }
+                    w.set_anchors(&mut mode, &x);
+                    // Drift of foot A's position and velocity away from the constraint.
+                    let mut drifted = x;
+                    for i in [0, 1, IX_QD, IX_QD + 1] {
+                        drifted[i] += 1e-9 * r();
+                    }
+                    let mut projected = drifted;
+                    let kept = w.after_step(&mut mode, 0.3, &mut projected);
+                    assert!(kept, "{feet:?}");
+                    assert_ne!(projected, drifted);
+                    let (mut f0, mut f1) = ([0.0; NX], [0.0; NX]);
+                    assert!(w.flow(&mode, 0.3, &drifted, &mut f0));
+                    assert!(w.flow(&mode, 0.3, &projected, &mut f1));
+                    assert_eq!(f0, f1, "{preset} {feet:?}");
+                    // And the flow's foot A velocity is the projected one.
+                    assert_eq!([f1[0], f1[1]], [projected[IX_QD], projected[IX_QD + 1]]);
+                }
+            }
+            // A mode where it does not hold says so.
+            let mut mode = Mode::new([Contact::Stick, Contact::Stick]);
+            let mut x = [0.0; NX];
+            x[2] = 0.3;
+            x[3] = -0.25;
+            x[6] = 0.1;
+            assert!(!w.after_step(&mut mode, 0.0, &mut x));
         }
     }
 }

@@ -365,7 +365,7 @@ impl HybridSystem<NX> for Tap<'_> {
         j
     }
 
-    fn after_step(&self, mode: &mut Mode, t: f64, x: &mut [f64; NX]) {
+    fn after_step(&self, mode: &mut Mode, t: f64, x: &mut [f64; NX]) -> bool {
         self.walker.after_step(mode, t, x)
     }
 }
