@@ -135,7 +135,9 @@ def test_closed_loop_matches_task_batch(options):
     loop = ClosedLoop(batch.config, 3)
     goswami = options.get("init") == "goswami"
     # The compass start is rebuilt from the batch's first state (equal to rounding: ~1e-18 in
-    # a foot height), so that case compares to a tolerance; the others are bit-identical.
+    # a foot height), so that case compares to a looser tolerance. The others agree to rounding:
+    # the mirror's geometry takes numpy's sin/cos, the core its own (rust/model/trig.rs, within
+    # 1 ulp of the C library's), so heights and progress may differ by ~1e-16.
     start = np.concatenate([batch.q[0, 2:4], batch.qd[0, 2:4]]) if goswami else None
     loop.reset(0, start)
 
@@ -143,7 +145,7 @@ def test_closed_loop_matches_task_batch(options):
         if goswami:
             np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
         else:
-            np.testing.assert_array_equal(a, b)
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
 
     same(obs_env, loop.observe())
     rng = np.random.default_rng(1)
