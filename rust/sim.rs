@@ -466,7 +466,7 @@ impl WalkerSim {
         // hip = pA + l u(θ1), v_hip = v_A + l θ̇1 u'(θ1): one sin_cos.
         let x = &self.z.x;
         let l = self.walker.params.l();
-        let (s1, c1) = x[2].sin_cos();
+        let (s1, c1) = crate::model::trig::sin_cos(x[2]);
         let pos = Vector2::new(x[0] + l * s1, x[1] + l * c1);
         let vel = Vector2::new(x[4] + l * x[6] * c1, x[5] - l * x[6] * s1);
         (pos, vel)

@@ -432,9 +432,12 @@ impl TaskEnv {
     pub fn observe(&self, out: &mut [f32]) {
         let q = self.sim.q();
         let qd = self.sim.qd();
-        let (_, v_hip) = self.sim.hip();
+        let x = &self.sim.z.x;
+        let ang = crate::model::walker::angles(x);
+        // v_hip = v_A + l θ̇1 u'(θ1)
+        let v_hip = Vector2::new(x[4], x[5]) + self.sim.walker.params.l() * x[6] * ang.u_prime(0);
         let gr = &self.sim.walker.ground;
-        let (h_a, h_b, _, _) = self.sim.walker.heights(&self.sim.z.x);
+        let (h_a, h_b, _, _) = self.sim.walker.heights_at(x, &ang);
         let feet = self.sim.z.mode.feet;
         let slide = |c: Contact| match c {
             Contact::Slide(s) => f64::from(s),

@@ -344,10 +344,17 @@ impl Integrator {
             if !err.is_finite() {
                 return Err(StepError::FlowFailed);
             }
-            // fac = 0.9 err^(-1/5) clamped to [0.2, 5]; below err = 1e-4 it is 5 (0.9 · 1e-4^(-1/5)
-            // = 5.68), so the pow (3 % of a control step) is skipped there, same result.
+            // fac = 0.9 err^(-1/5) clamped to [0.2, 5], and h_next = min(h fac, h_max). The pow
+            // (3 % of a control step) is skipped where its value cannot matter, same result:
+            // below err = 1e-4 fac is 5 (0.9 · 1e-4^(-1/5) = 5.68); and where h fac ≥ h_max for
+            // sure (5 h ≥ h_max and err < (0.9 h / h_max)^5, with 1 % margin) h_next is h_max.
             let fac = if err < 1e-4 {
                 5.0
+            } else if err <= 1.0
+                && 5.0 * h >= 1.01 * h_max
+                && err < 0.99 * (0.9 * h / h_max).powi(5)
+            {
+                f64::INFINITY
             } else {
                 (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
             };

@@ -11,19 +11,42 @@
 //! same bits on every platform, so results do not depend on the C library's version.
 
 /// (sin x, cos x). |error| ≤ 1 ulp for |x| ≤ 1e5 (one-round reduction, plenty for angles);
-/// beyond that, and for non-finite x, the standard library's.
-// fdlibm's constants as it publishes them (21 digits, each rounds to the intended double).
-#[allow(clippy::excessive_precision)]
+/// beyond that, and for NaN, the standard library's.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
+    if x.is_nan() || x.abs() > 1e5 {
+        return x.sin_cos();
+    }
+    reduced_sin_cos(x)
+}
+
+/// [`sin_cos`] of two angles at once (a state has two leg angles): in range, both lanes run
+/// the same operations side by side, which the compiler packs into one SIMD register.
+/// Bit for bit the scalar results.
+#[inline]
+pub fn sin_cos2(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+    if x.iter().any(|v| v.is_nan() || v.abs() > 1e5) {
+        let (a, b) = (sin_cos(x[0]), sin_cos(x[1]));
+        return ([a.0, b.0], [a.1, b.1]);
+    }
+    let mut s = [0.0; 2];
+    let mut c = [0.0; 2];
+    for i in 0..2 {
+        (s[i], c[i]) = reduced_sin_cos(x[i]);
+    }
+    (s, c)
+}
+
+/// Cody–Waite reduction x = k π/2 + (y0 + y1), then fdlibm's kernels and the quadrant of k.
+// fdlibm's constants as it publishes them (21 digits, each rounds to the intended double).
+#[allow(clippy::excessive_precision)]
+#[inline(always)]
+fn reduced_sin_cos(x: f64) -> (f64, f64) {
     const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
     // π/2 = PIO2_1 + PIO2_1T, PIO2_1 with 33 significant bits: k · PIO2_1 is exact for |k| < 2^20.
     const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
     const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
     const TO_INT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52: round to nearest integer
-    if x.is_nan() || x.abs() > 1e5 {
-        return x.sin_cos();
-    }
     let k = (x * INV_PIO2 + TO_INT) - TO_INT;
     let r = x - k * PIO2_1;
     let w = k * PIO2_1T;
@@ -34,10 +57,10 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     // n = 1, 2 negate cos.
     let n = k as i64;
     let (s, c) = if n & 1 == 0 { (s, c) } else { (c, s) };
-    let sign = |negate: bool| f64::from_bits(u64::from(negate) << 63);
+    let sign = |negate: bool| u64::from(negate) << 63;
     (
-        f64::from_bits(s.to_bits() ^ sign(n & 2 != 0).to_bits()),
-        f64::from_bits(c.to_bits() ^ sign((n + 1) & 2 != 0).to_bits()),
+        f64::from_bits(s.to_bits() ^ sign(n & 2 != 0)),
+        f64::from_bits(c.to_bits() ^ sign((n + 1) & 2 != 0)),
     )
 }
 
@@ -86,8 +109,7 @@ impl Angles {
     /// From θ1, θ2, θ3. A zero θ3 (no decorator) costs nothing.
     #[inline]
     pub fn new(th1: f64, th2: f64, th3: f64) -> Self {
-        let (s1, c1) = sin_cos(th1);
-        let (s2, c2) = sin_cos(th2);
+        let ([s1, s2], [c1, c2]) = sin_cos2([th1, th2]);
         let (s3, c3) = if th3 == 0.0 { (0.0, 1.0) } else { sin_cos(th3) };
         Self {
             s: [s1, s2, s3],
@@ -168,6 +190,24 @@ mod tests {
         }
         for x in [0.0, -0.0, 1e-300, 5e-324, 1e5, -1e5] {
             check(x);
+        }
+    }
+
+    #[test]
+    fn two_lanes_are_the_scalar_bits() {
+        for (a, b) in [
+            (0.3, -2.9),
+            (1e4, 7.0),
+            (-0.0, 1e-9),
+            (1e6, 0.5),
+            (f64::NAN, 0.2),
+        ] {
+            let (s, c) = sin_cos2([a, b]);
+            for (i, v) in [a, b].into_iter().enumerate() {
+                let (s1, c1) = sin_cos(v);
+                assert_eq!(s[i].to_bits(), s1.to_bits(), "{v}");
+                assert_eq!(c[i].to_bits(), c1.to_bits(), "{v}");
+            }
         }
     }
 

@@ -387,7 +387,7 @@ impl Walker {
     }
 
     /// [`Walker::heights`] with the state's trigonometry `ang` given.
-    fn heights_at(&self, x: &[f64; NX], ang: &Angles) -> (f64, f64, f64, f64) {
+    pub fn heights_at(&self, x: &[f64; NX], ang: &Angles) -> (f64, f64, f64, f64) {
         let l = self.params.l();
         let foot_a = Vector2::new(x[0], x[1]);
         let hip = foot_a + l * ang.u(0);
@@ -986,7 +986,8 @@ impl HybridSystem<NX> for Walker {
     type Mode = Mode;
     type Guard = GuardId;
     type Record = Event;
-    type Aux = ContactSolution;
+    /// The contact solution and the state's trigonometry.
+    type Aux = (ContactSolution, Angles);
 
     fn flow_aux(
         &self,
@@ -994,7 +995,7 @@ impl HybridSystem<NX> for Walker {
         t: f64,
         x: &[f64; NX],
         dx: &mut [f64; NX],
-    ) -> (bool, Option<ContactSolution>) {
+    ) -> (bool, Option<(ContactSolution, Angles)>) {
         let th3dd = self.theta3_dd(t, x);
         let ang = angles(x);
         let qd = qd_of(x);
@@ -1037,7 +1038,7 @@ impl HybridSystem<NX> for Walker {
             }
         }
         dx[IX_W_FRICTION] = friction;
-        (true, Some(sol))
+        (true, Some((sol, ang)))
     }
 
     fn guards(&self, mode: &Mode) -> GuardSet<GuardId> {
@@ -1072,15 +1073,21 @@ impl HybridSystem<NX> for Walker {
         guards: &GuardSet<GuardId>,
         t: f64,
         x: &[f64; NX],
-        aux: Option<&ContactSolution>,
+        aux: Option<&(ContactSolution, Angles)>,
         out: &mut [f64],
     ) {
-        let ang = angles(x);
         let needs_forces = (0..guards.len()).any(|i| guards.get(i).needs_forces());
-        let sol = match aux {
-            Some(s) => Some(*s),
-            None if needs_forces => self.solve_at(mode.feet, t, x, &ang).map(|s| s.0),
-            None => None,
+        let (sol, ang) = match aux {
+            Some((s, a)) => (Some(*s), *a),
+            None => {
+                let ang = angles(x);
+                let sol = if needs_forces {
+                    self.solve_at(mode.feet, t, x, &ang).map(|s| s.0)
+                } else {
+                    None
+                };
+                (sol, ang)
+            }
         };
         for i in 0..guards.len() {
             out[i] = self.guard_at(mode, guards.get(i), x, &ang, sol.as_ref());

@@ -20,6 +20,7 @@ use stepladder_env::hybrid::{GuardSet, HybridSystem, Jump};
 use stepladder_env::model::contact::{Contact, ContactSolution};
 use stepladder_env::model::decorator::Decorator;
 use stepladder_env::model::params::Params;
+use stepladder_env::model::trig::Angles;
 use stepladder_env::model::walker::{
     Event, Failure, Gait, GuardId, Mode, ModelOptions, Walker, IX_QD, IX_TH3, IX_TH3D, NX,
 };
@@ -310,7 +311,7 @@ impl HybridSystem<NX> for Tap<'_> {
     type Mode = Mode;
     type Guard = GuardId;
     type Record = Event;
-    type Aux = ContactSolution;
+    type Aux = (ContactSolution, Angles);
 
     fn flow_aux(
         &self,
@@ -318,7 +319,7 @@ impl HybridSystem<NX> for Tap<'_> {
         t: f64,
         x: &[f64; NX],
         dx: &mut [f64; NX],
-    ) -> (bool, Option<ContactSolution>) {
+    ) -> (bool, Option<(ContactSolution, Angles)>) {
         self.walker.flow_aux(mode, t, x, dx)
     }
 
@@ -332,7 +333,7 @@ impl HybridSystem<NX> for Tap<'_> {
         guards: &GuardSet<GuardId>,
         t: f64,
         x: &[f64; NX],
-        aux: Option<&ContactSolution>,
+        aux: Option<&(ContactSolution, Angles)>,
         out: &mut [f64],
     ) {
         self.walker.guard_values(mode, guards, t, x, aux, out)
