@@ -134,17 +134,30 @@ impl TaskBatch {
         let act_dim = self.cfg.act_dim();
         let cfg = &self.cfg;
         let envs = &mut self.envs;
-        self.pool.install(|| {
-            envs.par_chunks_mut(CHUNK)
-                .zip(actions.par_chunks(CHUNK * act_dim))
-                .zip(obs.par_chunks_mut(CHUNK * OBS_DIM))
-                .zip(out.par_chunks_mut(CHUNK))
-                .for_each(|(((envs, acts), obs), outs)| {
-                    for (k, env) in envs.iter_mut().enumerate() {
-                        outs[k] = env.step(cfg, &acts[k * act_dim..(k + 1) * act_dim]);
-                        env.observe(&mut obs[k * OBS_DIM..(k + 1) * OBS_DIM]);
-                    }
-                })
-        });
+        let chunk = |(((envs, acts), obs), outs): (
+            ((&mut [TaskEnv], &[f64]), &mut [f32]),
+            &mut [StepOut],
+        )| {
+            for (k, env) in envs.iter_mut().enumerate() {
+                outs[k] = env.step(cfg, &acts[k * act_dim..(k + 1) * act_dim]);
+                env.observe(&mut obs[k * OBS_DIM..(k + 1) * OBS_DIM]);
+            }
+        };
+        if self.pool.current_num_threads() == 1 {
+            // One thread: on the caller's, without waking the pool's (3 % of a batch step).
+            envs.chunks_mut(CHUNK)
+                .zip(actions.chunks(CHUNK * act_dim))
+                .zip(obs.chunks_mut(CHUNK * OBS_DIM))
+                .zip(out.chunks_mut(CHUNK))
+                .for_each(chunk);
+        } else {
+            self.pool.install(|| {
+                envs.par_chunks_mut(CHUNK)
+                    .zip(actions.par_chunks(CHUNK * act_dim))
+                    .zip(obs.par_chunks_mut(CHUNK * OBS_DIM))
+                    .zip(out.par_chunks_mut(CHUNK))
+                    .for_each(chunk)
+            });
+        }
     }
 }

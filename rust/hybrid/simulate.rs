@@ -1,7 +1,7 @@
 //! The simulation loop of the hybrid state model: integrate f_k, locate the first guard
 //! crossing on the step's interpolant, apply Φ_i, continue until the requested time.
 
-use super::integrator::{Integrator, StepError};
+use super::integrator::{Dense, Integrator, StepError};
 use super::root::illinois;
 use super::{HybridSystem, Jump, MAX_GUARDS};
 
@@ -59,6 +59,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     let mut events = 0usize;
     let mut g0 = [0.0; MAX_GUARDS];
     let mut g1 = [0.0; MAX_GUARDS];
+    let mut dense = Dense::default();
     let mut guards = sys.guards(&z.mode);
     sys.guard_values(&z.mode, &guards, z.t, &z.x, None, &mut g0[..guards.len()]);
     while z.t < t_end {
@@ -72,7 +73,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
             last = aux.map(|a| (t, *x, a));
             ok
         };
-        let (t1, x1, dense) = match integ.step(&mut flow, z.t, &z.x, t_end) {
+        let (t1, x1) = match integ.step(&mut flow, z.t, &z.x, t_end, &mut dense) {
             Ok(s) => s,
             Err(e) => return Stop::Numerical(e),
         };
