@@ -11,6 +11,12 @@ use crate::model::walker::EventKind;
 use crate::sim::WalkerSim;
 use crate::task::{ConfigError, StepOut, TaskConfig, TaskEnv, OBS_DIM};
 
+/// One chunk of a batch step: envs, their actions, observations and step outputs.
+type Chunk<'a> = (
+    ((&'a mut [TaskEnv], &'a [f64]), &'a mut [f32]),
+    &'a mut [StepOut],
+);
+
 /// A rayon pool with an explicit thread count (None: one per core).
 pub fn thread_pool(num_threads: Option<usize>) -> rayon::ThreadPool {
     let mut b = rayon::ThreadPoolBuilder::new();
@@ -134,10 +140,7 @@ impl TaskBatch {
         let act_dim = self.cfg.act_dim();
         let cfg = &self.cfg;
         let envs = &mut self.envs;
-        let chunk = |(((envs, acts), obs), outs): (
-            ((&mut [TaskEnv], &[f64]), &mut [f32]),
-            &mut [StepOut],
-        )| {
+        let chunk = |(((envs, acts), obs), outs): Chunk<'_>| {
             for (k, env) in envs.iter_mut().enumerate() {
                 outs[k] = env.step(cfg, &acts[k * act_dim..(k + 1) * act_dim]);
                 env.observe(&mut obs[k * OBS_DIM..(k + 1) * OBS_DIM]);
