@@ -9,7 +9,7 @@
 //! W: the force directions (= J_c for sticking rows, J_n − μ s J_t for a foot sliding with
 //! sign(v_t) = s, whose friction is λ_t = −μ s λ_n).
 
-use nalgebra::{RowVector4, SMatrix, SVector, Vector2, Vector4, Vector5};
+use nalgebra::{Matrix4, RowVector4, Vector2, Vector4, Vector5};
 
 use super::dynamics::{coriolis, foot_bias, foot_jacobian, gravity, mass_matrix, Ground};
 use super::params::Params;
@@ -65,8 +65,6 @@ pub struct ContactSolution {
     pub lambda: [Vector2<f64>; 2],
 }
 
-type Kkt = SMatrix<f64, 8, 8>;
-
 /// Rows (t, n) of a foot's Jacobian over the four free coordinates, in the slope frame.
 fn slope_rows(
     p: &Params,
@@ -83,66 +81,82 @@ fn slope_rows(
     )
 }
 
-/// Assembles the KKT matrix for contact states `feet` and the constraint right-hand-side
-/// pieces: for every active row, its Jacobian row J_c (to form −J_c v or −J̇_c q̇).
-/// Unknown slots 4 + 2k (λ_t) and 5 + 2k (λ_n) of foot k; inactive slots get identity rows.
-fn assemble(
-    p: &Params,
-    ground: &Ground,
-    ang: &Angles,
+/// The KKT system of the module doc, solved by its Schur complement. With D_ff = L Lᵀ (SPD):
+/// q̈_f = D_ff⁻¹ (r + Wᵀ λ), and (J_c D_ff⁻¹ Wᵀ) λ = b − J_c D_ff⁻¹ r over the m ≤ 4 active
+/// rows: a 4 × 4 Cholesky and an m × m solve in place of the 8 × 8 LU (which was 42 % of a
+/// stepladder control step; checked against it in the tests). `rows[k]` = (J_t, J_n) of foot k,
+/// `b[k]` its right-hand sides (t, n). `None`: the system is singular.
+fn solve_kkt(
+    d_ff: &Matrix4<f64>,
+    rows: &[[RowVector4<f64>; 2]; 2],
     feet: [Contact; 2],
-) -> (Kkt, [[RowVector4<f64>; 2]; 2]) {
-    let d = mass_matrix(p, ang);
-    let mut a = Kkt::zeros();
-    a.fixed_view_mut::<4, 4>(0, 0)
-        .copy_from(&d.fixed_view::<4, 4>(0, 0));
-    let mut rows = [[RowVector4::zeros(); 2]; 2];
+    mu: f64,
+    r: &Vector4<f64>,
+    b: &[[f64; 2]; 2],
+) -> Option<ContactSolution> {
+    let chol = d_ff.cholesky()?;
+    let a0 = chol.solve(r);
+    // Active rows: constraint row J, force direction W, right-hand side, (foot, t or n).
+    let mut j = [RowVector4::zeros(); 4];
+    let mut w = [RowVector4::zeros(); 4];
+    let mut rhs_b = [0.0; 4];
+    let mut slot = [(0usize, 0usize); 4];
+    let mut m = 0;
     for (k, contact) in feet.iter().enumerate() {
-        let (it, in_) = (4 + 2 * k, 5 + 2 * k);
-        let (jt, jn) = slope_rows(p, ground, ang, k);
-        rows[k] = [jt, jn];
+        let [jt, jn] = rows[k];
+        let mut push = |jr: RowVector4<f64>, wr: RowVector4<f64>, br: f64, axis: usize| {
+            (j[m], w[m], rhs_b[m], slot[m]) = (jr, wr, br, (k, axis));
+            m += 1;
+        };
         match *contact {
-            Contact::Off => {
-                a[(it, it)] = 1.0;
-                a[(in_, in_)] = 1.0;
-            }
+            Contact::Off => {}
             Contact::Stick => {
-                for c in 0..4 {
-                    a[(c, it)] = -jt[c];
-                    a[(c, in_)] = -jn[c];
-                    a[(it, c)] = jt[c];
-                    a[(in_, c)] = jn[c];
-                }
+                push(jt, jt, b[k][0], 0);
+                push(jn, jn, b[k][1], 1);
             }
-            Contact::Slide(s) => {
-                let w = jn - p.mu * f64::from(s) * jt;
-                a[(it, it)] = 1.0;
-                for c in 0..4 {
-                    a[(c, in_)] = -w[c];
-                    a[(in_, c)] = jn[c];
-                }
+            Contact::Slide(s) => push(jn, jn - mu * f64::from(s) * jt, b[k][1], 1),
+        }
+    }
+    let mut lambda = [Vector2::zeros(); 2];
+    let mut qdd_f = a0;
+    if m > 0 {
+        let y: [Vector4<f64>; 4] = std::array::from_fn(|c| {
+            if c < m {
+                chol.solve(&w[c].transpose())
+            } else {
+                Vector4::zeros()
+            }
+        });
+        // Inactive rows and columns are the identity: the m × m block is what is solved.
+        let mut g = Matrix4::identity();
+        let mut rhs = Vector4::zeros();
+        for i in 0..m {
+            for c in 0..m {
+                g[(i, c)] = j[i].dot(&y[c].transpose());
+            }
+            rhs[i] = rhs_b[i] - j[i].dot(&a0.transpose());
+        }
+        let lam = g.lu().solve(&rhs)?;
+        for i in 0..m {
+            qdd_f += y[i] * lam[i];
+            let (k, axis) = slot[i];
+            lambda[k][axis] = lam[i];
+        }
+        for (k, contact) in feet.iter().enumerate() {
+            if let Contact::Slide(s) = *contact {
+                lambda[k][0] = -mu * f64::from(s) * lambda[k][1];
             }
         }
     }
-    (a, rows)
+    Some(ContactSolution { qdd_f, lambda })
 }
 
-fn unpack(z: &SVector<f64, 8>, feet: [Contact; 2], mu: f64) -> ContactSolution {
-    let mut lambda = [Vector2::zeros(); 2];
-    for (k, contact) in feet.iter().enumerate() {
-        lambda[k] = match *contact {
-            Contact::Off => Vector2::zeros(),
-            Contact::Stick => Vector2::new(z[4 + 2 * k], z[5 + 2 * k]),
-            Contact::Slide(s) => {
-                let ln = z[5 + 2 * k];
-                Vector2::new(-mu * f64::from(s) * ln, ln)
-            }
-        };
-    }
-    ContactSolution {
-        qdd_f: z.fixed_rows::<4>(0).into_owned(),
-        lambda,
-    }
+/// Rows (J_t, J_n) of both feet.
+fn both_rows(p: &Params, ground: &Ground, ang: &Angles) -> [[RowVector4<f64>; 2]; 2] {
+    [0, 1].map(|k| {
+        let (jt, jn) = slope_rows(p, ground, ang, k);
+        [jt, jn]
+    })
 }
 
 /// Accelerations and contact forces with the decorator prescribed (θ̈3 given), MODEL.md §2.
@@ -240,25 +254,14 @@ pub fn accelerations_kkt(
     let d = mass_matrix(p, ang);
     let h = coriolis(p, ang, qd);
     let g = gravity(p, ang);
-    let (a, rows) = assemble(p, ground, ang, feet);
-    let mut rhs = SVector::<f64, 8>::zeros();
-    for i in 0..4 {
-        rhs[i] = -d[(i, 4)] * theta3_dd - h[i] - g[i];
-    }
-    let qd_f = qd.fixed_rows::<4>(0);
-    for (k, contact) in feet.iter().enumerate() {
-        if contact.on_ground() {
-            let bias = foot_bias(p, ang, qd, k);
-            let (bt, bn) = (ground.t.dot(&bias), ground.n.dot(&bias));
-            if *contact == Contact::Stick {
-                rhs[4 + 2 * k] = -bt;
-            }
-            rhs[5 + 2 * k] = -bn;
-            debug_assert!(rows[k][1].dot(&qd_f.transpose()).is_finite());
-        }
-    }
-    let z = a.lu().solve(&rhs)?;
-    let sol = unpack(&z, feet, p.mu);
+    let r = Vector4::from_fn(|i, _| -d[(i, 4)] * theta3_dd - h[i] - g[i]);
+    // The constraints' right-hand side −J̇_c q̇ (the feet's bias accelerations).
+    let b = [0, 1].map(|k| {
+        let bias = foot_bias(p, ang, qd, k);
+        [-ground.t.dot(&bias), -ground.n.dot(&bias)]
+    });
+    let d_ff = d.fixed_view::<4, 4>(0, 0).into_owned();
+    let sol = solve_kkt(&d_ff, &both_rows(p, ground, ang), feet, p.mu, &r, &b)?;
     let mut qdd = Vector5::zeros();
     qdd.fixed_rows_mut::<4>(0).copy_from(&sol.qdd_f);
     qdd[4] = theta3_dd;
@@ -277,24 +280,21 @@ pub fn impulse_response(
     feet: [Contact; 2],
     hip_impulse: Vector2<f64>,
 ) -> Option<ContactSolution> {
-    let (a, rows) = assemble(p, ground, ang, feet);
     let j_hip = super::dynamics::hip_jacobian(p, ang);
     let gen = j_hip.transpose() * hip_impulse;
-    let mut rhs = SVector::<f64, 8>::zeros();
-    for i in 0..4 {
-        rhs[i] = gen[i];
-    }
+    let r = Vector4::from_fn(|i, _| gen[i]);
+    let rows = both_rows(p, ground, ang);
+    // The constraints' right-hand side −J_c q̇⁻: the post-impact velocity of the rows is zero.
     let qd_f = qd_minus.fixed_rows::<4>(0).into_owned();
-    for (k, contact) in feet.iter().enumerate() {
-        if contact.on_ground() {
-            if *contact == Contact::Stick {
-                rhs[4 + 2 * k] = -rows[k][0].dot(&qd_f.transpose());
-            }
-            rhs[5 + 2 * k] = -rows[k][1].dot(&qd_f.transpose());
-        }
-    }
-    let z = a.lu().solve(&rhs)?;
-    Some(unpack(&z, feet, p.mu))
+    let b = [0, 1].map(|k| {
+        [
+            -rows[k][0].dot(&qd_f.transpose()),
+            -rows[k][1].dot(&qd_f.transpose()),
+        ]
+    });
+    let d = mass_matrix(p, ang);
+    let d_ff = d.fixed_view::<4, 4>(0, 0).into_owned();
+    solve_kkt(&d_ff, &rows, feet, p.mu, &r, &b)
 }
 
 /// Velocity (v_t, v_n) of a foot in the slope frame.
@@ -325,6 +325,151 @@ pub fn foot_acceleration(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::{SMatrix, SVector};
+
+    type Kkt = SMatrix<f64, 8, 8>;
+
+    // The 8 × 8 KKT system of the module doc, assembled as written and LU-solved: the
+    // readable reference the Schur-complement solver is checked against.
+    /// Assembles the KKT matrix for contact states `feet` and the constraint right-hand-side
+    /// pieces: for every active row, its Jacobian row J_c (to form −J_c v or −J̇_c q̇).
+    /// Unknown slots 4 + 2k (λ_t) and 5 + 2k (λ_n) of foot k; inactive slots get identity rows.
+    fn assemble_dense(
+        p: &Params,
+        ground: &Ground,
+        ang: &Angles,
+        feet: [Contact; 2],
+    ) -> (Kkt, [[RowVector4<f64>; 2]; 2]) {
+        let d = mass_matrix(p, ang);
+        let mut a = Kkt::zeros();
+        a.fixed_view_mut::<4, 4>(0, 0)
+            .copy_from(&d.fixed_view::<4, 4>(0, 0));
+        let mut rows = [[RowVector4::zeros(); 2]; 2];
+        for (k, contact) in feet.iter().enumerate() {
+            let (it, in_) = (4 + 2 * k, 5 + 2 * k);
+            let (jt, jn) = slope_rows(p, ground, ang, k);
+            rows[k] = [jt, jn];
+            match *contact {
+                Contact::Off => {
+                    a[(it, it)] = 1.0;
+                    a[(in_, in_)] = 1.0;
+                }
+                Contact::Stick => {
+                    for c in 0..4 {
+                        a[(c, it)] = -jt[c];
+                        a[(c, in_)] = -jn[c];
+                        a[(it, c)] = jt[c];
+                        a[(in_, c)] = jn[c];
+                    }
+                }
+                Contact::Slide(s) => {
+                    let w = jn - p.mu * f64::from(s) * jt;
+                    a[(it, it)] = 1.0;
+                    for c in 0..4 {
+                        a[(c, in_)] = -w[c];
+                        a[(in_, c)] = jn[c];
+                    }
+                }
+            }
+        }
+        (a, rows)
+    }
+
+    fn unpack_dense(z: &SVector<f64, 8>, feet: [Contact; 2], mu: f64) -> ContactSolution {
+        let mut lambda = [Vector2::zeros(); 2];
+        for (k, contact) in feet.iter().enumerate() {
+            lambda[k] = match *contact {
+                Contact::Off => Vector2::zeros(),
+                Contact::Stick => Vector2::new(z[4 + 2 * k], z[5 + 2 * k]),
+                Contact::Slide(s) => {
+                    let ln = z[5 + 2 * k];
+                    Vector2::new(-mu * f64::from(s) * ln, ln)
+                }
+            };
+        }
+        ContactSolution {
+            qdd_f: z.fixed_rows::<4>(0).into_owned(),
+            lambda,
+        }
+    }
+
+    /// Both right-hand sides of the module doc, solved densely.
+    fn dense_kkt(
+        p: &Params,
+        gr: &Ground,
+        ang: &Angles,
+        feet: [Contact; 2],
+        r: &Vector4<f64>,
+        b: &[[f64; 2]; 2],
+    ) -> Option<ContactSolution> {
+        let (a, _) = assemble_dense(p, gr, ang, feet);
+        let mut rhs = SVector::<f64, 8>::zeros();
+        for i in 0..4 {
+            rhs[i] = r[i];
+        }
+        for (k, contact) in feet.iter().enumerate() {
+            if *contact == Contact::Stick {
+                rhs[4 + 2 * k] = b[k][0];
+            }
+            if contact.on_ground() {
+                rhs[5 + 2 * k] = b[k][1];
+            }
+        }
+        let z = a.lu().solve(&rhs)?;
+        Some(unpack_dense(&z, feet, p.mu))
+    }
+
+    #[test]
+    fn schur_solver_matches_the_dense_kkt_system() {
+        let mut seed = 3u64;
+        let mut r = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let states = [
+            Contact::Off,
+            Contact::Stick,
+            Contact::Slide(1),
+            Contact::Slide(-1),
+        ];
+        let mut checked = 0;
+        for preset in ["goswami", "stepladder"] {
+            let mut p = Params::preset(preset).unwrap();
+            p.slope = 0.04;
+            let gr = Ground::new(p.slope);
+            for _ in 0..40 {
+                let q = Vector5::new(r(), r(), 0.8 * r(), 0.8 * r(), r());
+                let ang = Angles::of(&q);
+                let d = mass_matrix(&p, &ang);
+                let d_ff = d.fixed_view::<4, 4>(0, 0).into_owned();
+                let rhs_r = Vector4::new(r(), r(), r(), r()) * 50.0;
+                let b = [[r(), r()], [r(), r()]];
+                let rows = both_rows(&p, &gr, &ang);
+                for f0 in states {
+                    for f1 in states {
+                        let feet = [f0, f1];
+                        let fast = solve_kkt(&d_ff, &rows, feet, p.mu, &rhs_r, &b).unwrap();
+                        let slow = dense_kkt(&p, &gr, &ang, feet, &rhs_r, &b).unwrap();
+                        let scale = 1.0 + slow.qdd_f.norm();
+                        assert!((fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale, "{feet:?}");
+                        for k in 0..2 {
+                            let ls = slow.lambda[k];
+                            assert!(
+                                (fast.lambda[k] - ls).norm() < 1e-9 * (1.0 + ls.norm()),
+                                "{feet:?} λ{k}: {} vs {}",
+                                fast.lambda[k],
+                                ls
+                            );
+                        }
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 2 * 40 * 16);
+    }
 
     #[test]
     fn fast_paths_match_kkt() {
