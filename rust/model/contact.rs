@@ -9,7 +9,7 @@
 //! W: the force directions (= J_c for sticking rows, J_n − μ s J_t for a foot sliding with
 //! sign(v_t) = s, whose friction is λ_t = −μ s λ_n).
 
-use nalgebra::{Matrix4, RowVector4, Vector2, Vector4, Vector5};
+use nalgebra::{Matrix4, RowVector4, SMatrix, SVector, Vector2, Vector4, Vector5};
 
 use super::dynamics::{coriolis, foot_bias, foot_jacobian, gravity, mass_matrix, Ground};
 use super::params::Params;
@@ -94,7 +94,17 @@ fn solve_kkt(
     r: &Vector4<f64>,
     b: &[[f64; 2]; 2],
 ) -> Option<ContactSolution> {
-    let chol = d_ff.cholesky()?;
+    let Some(chol) = d_ff.cholesky() else {
+        return solve_kkt_dense(d_ff, rows, feet, mu, r, b);
+    };
+    // A nearly singular D_ff (Garcia's simplest walker: m_leg = 1e-7, i_leg = 0, Cholesky pivot
+    // ratio 3e-4) makes J D⁻¹ Wᵀ lose digits the 8 × 8 system keeps (Newton on its step map
+    // then stalls): below a pivot ratio of 1e-2 (condition ~1e4; Goswami's and the stepladder's
+    // are ≥ 0.2) the dense system is solved instead.
+    let pivots = chol.l_dirty().diagonal();
+    if pivots.min() < 1e-2 * pivots.max() {
+        return solve_kkt_dense(d_ff, rows, feet, mu, r, b);
+    }
     let a0 = chol.solve(r);
     // Active rows: constraint row J, force direction W, right-hand side, (foot, t or n).
     let mut j = [RowVector4::zeros(); 4];
@@ -127,16 +137,15 @@ fn solve_kkt(
                 Vector4::zeros()
             }
         });
-        // Inactive rows and columns are the identity: the m × m block is what is solved.
-        let mut g = Matrix4::identity();
-        let mut rhs = Vector4::zeros();
+        let mut g = [[0.0; 4]; 4];
+        let mut lam = [0.0; 4];
         for i in 0..m {
             for c in 0..m {
-                g[(i, c)] = j[i].dot(&y[c].transpose());
+                g[i][c] = j[i].dot(&y[c].transpose());
             }
-            rhs[i] = rhs_b[i] - j[i].dot(&a0.transpose());
+            lam[i] = rhs_b[i] - j[i].dot(&a0.transpose());
         }
-        let lam = g.lu().solve(&rhs)?;
+        solve_small(&mut g, &mut lam, m)?;
         for i in 0..m {
             qdd_f += y[i] * lam[i];
             let (k, axis) = slot[i];
@@ -149,6 +158,98 @@ fn solve_kkt(
         }
     }
     Some(ContactSolution { qdd_f, lambda })
+}
+
+/// The same KKT system assembled as the module doc writes it (unknowns q̈_f, then (λ_t, λ_n)
+/// per foot; rows of inactive unknowns are the identity) and LU-solved: the readable form,
+/// the fallback for an ill-conditioned D_ff and the tests' reference.
+fn solve_kkt_dense(
+    d_ff: &Matrix4<f64>,
+    rows: &[[RowVector4<f64>; 2]; 2],
+    feet: [Contact; 2],
+    mu: f64,
+    r: &Vector4<f64>,
+    b: &[[f64; 2]; 2],
+) -> Option<ContactSolution> {
+    let mut a = SMatrix::<f64, 8, 8>::zeros();
+    a.fixed_view_mut::<4, 4>(0, 0).copy_from(d_ff);
+    let mut rhs = SVector::<f64, 8>::zeros();
+    rhs.fixed_rows_mut::<4>(0).copy_from(r);
+    for (k, contact) in feet.iter().enumerate() {
+        let (it, in_) = (4 + 2 * k, 5 + 2 * k);
+        let [jt, jn] = rows[k];
+        match *contact {
+            Contact::Off => {
+                a[(it, it)] = 1.0;
+                a[(in_, in_)] = 1.0;
+            }
+            Contact::Stick => {
+                for c in 0..4 {
+                    a[(c, it)] = -jt[c];
+                    a[(c, in_)] = -jn[c];
+                    a[(it, c)] = jt[c];
+                    a[(in_, c)] = jn[c];
+                }
+                rhs[it] = b[k][0];
+                rhs[in_] = b[k][1];
+            }
+            Contact::Slide(s) => {
+                let w = jn - mu * f64::from(s) * jt;
+                a[(it, it)] = 1.0;
+                for c in 0..4 {
+                    a[(c, in_)] = -w[c];
+                    a[(in_, c)] = jn[c];
+                }
+                rhs[in_] = b[k][1];
+            }
+        }
+    }
+    let z = a.lu().solve(&rhs)?;
+    let mut lambda = [Vector2::zeros(); 2];
+    for (k, contact) in feet.iter().enumerate() {
+        lambda[k] = match *contact {
+            Contact::Off => Vector2::zeros(),
+            Contact::Stick => Vector2::new(z[4 + 2 * k], z[5 + 2 * k]),
+            Contact::Slide(s) => {
+                let ln = z[5 + 2 * k];
+                Vector2::new(-mu * f64::from(s) * ln, ln)
+            }
+        };
+    }
+    Some(ContactSolution {
+        qdd_f: z.fixed_rows::<4>(0).into_owned(),
+        lambda,
+    })
+}
+
+/// Solves the leading m × m block of G λ = rhs in place (rhs becomes λ) by Gaussian
+/// elimination with partial pivoting. `None`: a zero pivot (singular).
+fn solve_small(g: &mut [[f64; 4]; 4], rhs: &mut [f64; 4], m: usize) -> Option<()> {
+    for col in 0..m {
+        let piv = (col..m)
+            .max_by(|&a, &b| g[a][col].abs().total_cmp(&g[b][col].abs()))
+            .unwrap_or(col);
+        if g[piv][col] == 0.0 || !g[piv][col].is_finite() {
+            return None;
+        }
+        g.swap(col, piv);
+        rhs.swap(col, piv);
+        for row in col + 1..m {
+            let f = g[row][col] / g[col][col];
+            for c in col..m {
+                g[row][c] -= f * g[col][c];
+            }
+            rhs[row] -= f * rhs[col];
+        }
+    }
+    for row in (0..m).rev() {
+        let mut v = rhs[row];
+        for c in row + 1..m {
+            v -= g[row][c] * rhs[c];
+        }
+        rhs[row] = v / g[row][row];
+    }
+    Some(())
 }
 
 /// Rows (J_t, J_n) of both feet.
@@ -325,100 +426,6 @@ pub fn foot_acceleration(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{SMatrix, SVector};
-
-    type Kkt = SMatrix<f64, 8, 8>;
-
-    // The 8 × 8 KKT system of the module doc, assembled as written and LU-solved: the
-    // readable reference the Schur-complement solver is checked against.
-    /// Assembles the KKT matrix for contact states `feet` and the constraint right-hand-side
-    /// pieces: for every active row, its Jacobian row J_c (to form −J_c v or −J̇_c q̇).
-    /// Unknown slots 4 + 2k (λ_t) and 5 + 2k (λ_n) of foot k; inactive slots get identity rows.
-    fn assemble_dense(
-        p: &Params,
-        ground: &Ground,
-        ang: &Angles,
-        feet: [Contact; 2],
-    ) -> (Kkt, [[RowVector4<f64>; 2]; 2]) {
-        let d = mass_matrix(p, ang);
-        let mut a = Kkt::zeros();
-        a.fixed_view_mut::<4, 4>(0, 0)
-            .copy_from(&d.fixed_view::<4, 4>(0, 0));
-        let mut rows = [[RowVector4::zeros(); 2]; 2];
-        for (k, contact) in feet.iter().enumerate() {
-            let (it, in_) = (4 + 2 * k, 5 + 2 * k);
-            let (jt, jn) = slope_rows(p, ground, ang, k);
-            rows[k] = [jt, jn];
-            match *contact {
-                Contact::Off => {
-                    a[(it, it)] = 1.0;
-                    a[(in_, in_)] = 1.0;
-                }
-                Contact::Stick => {
-                    for c in 0..4 {
-                        a[(c, it)] = -jt[c];
-                        a[(c, in_)] = -jn[c];
-                        a[(it, c)] = jt[c];
-                        a[(in_, c)] = jn[c];
-                    }
-                }
-                Contact::Slide(s) => {
-                    let w = jn - p.mu * f64::from(s) * jt;
-                    a[(it, it)] = 1.0;
-                    for c in 0..4 {
-                        a[(c, in_)] = -w[c];
-                        a[(in_, c)] = jn[c];
-                    }
-                }
-            }
-        }
-        (a, rows)
-    }
-
-    fn unpack_dense(z: &SVector<f64, 8>, feet: [Contact; 2], mu: f64) -> ContactSolution {
-        let mut lambda = [Vector2::zeros(); 2];
-        for (k, contact) in feet.iter().enumerate() {
-            lambda[k] = match *contact {
-                Contact::Off => Vector2::zeros(),
-                Contact::Stick => Vector2::new(z[4 + 2 * k], z[5 + 2 * k]),
-                Contact::Slide(s) => {
-                    let ln = z[5 + 2 * k];
-                    Vector2::new(-mu * f64::from(s) * ln, ln)
-                }
-            };
-        }
-        ContactSolution {
-            qdd_f: z.fixed_rows::<4>(0).into_owned(),
-            lambda,
-        }
-    }
-
-    /// Both right-hand sides of the module doc, solved densely.
-    fn dense_kkt(
-        p: &Params,
-        gr: &Ground,
-        ang: &Angles,
-        feet: [Contact; 2],
-        r: &Vector4<f64>,
-        b: &[[f64; 2]; 2],
-    ) -> Option<ContactSolution> {
-        let (a, _) = assemble_dense(p, gr, ang, feet);
-        let mut rhs = SVector::<f64, 8>::zeros();
-        for i in 0..4 {
-            rhs[i] = r[i];
-        }
-        for (k, contact) in feet.iter().enumerate() {
-            if *contact == Contact::Stick {
-                rhs[4 + 2 * k] = b[k][0];
-            }
-            if contact.on_ground() {
-                rhs[5 + 2 * k] = b[k][1];
-            }
-        }
-        let z = a.lu().solve(&rhs)?;
-        Some(unpack_dense(&z, feet, p.mu))
-    }
-
     #[test]
     fn schur_solver_matches_the_dense_kkt_system() {
         let mut seed = 3u64;
@@ -451,7 +458,7 @@ mod tests {
                     for f1 in states {
                         let feet = [f0, f1];
                         let fast = solve_kkt(&d_ff, &rows, feet, p.mu, &rhs_r, &b).unwrap();
-                        let slow = dense_kkt(&p, &gr, &ang, feet, &rhs_r, &b).unwrap();
+                        let slow = solve_kkt_dense(&d_ff, &rows, feet, p.mu, &rhs_r, &b).unwrap();
                         let scale = 1.0 + slow.qdd_f.norm();
                         assert!((fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale, "{feet:?}");
                         for k in 0..2 {
