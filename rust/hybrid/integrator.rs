@@ -212,7 +212,9 @@ impl Integrator {
 
     /// Takes one accepted step from (t, x), never past `t_limit`. Returns the end time and the
     /// end state; writes the step's dense output into `dense` (in place: it is 5 N numbers,
-    /// and moving it through the return value was 4 % of a control step).
+    /// and moving it through the return value was 4 % of a control step). Contract: the last
+    /// evaluation of `f` in a successful step is at the returned end (t1, x1) (callers reuse
+    /// its by-products there).
     pub fn step<const N: usize>(
         &mut self,
         f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]) -> bool,

@@ -64,13 +64,17 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     sys.guard_values(&z.mode, &guards, z.t, &z.x, None, &mut g0[..guards.len()]);
     while z.t < t_end {
         let mode = z.mode;
-        // The by-products of the latest flow evaluation, with its (t, x): the last stage of a
-        // step is usually at the step's end (DOPRI5's FSAL stage, RK4's Hermite slope), where
-        // the guards are evaluated next.
-        let mut last: Option<(f64, [f64; N], S::Aux)> = None;
+        // The by-products of the latest flow evaluation and its time: a step's last evaluation
+        // is at its end (t1, x1) (DOPRI5's FSAL stage, RK4's Hermite slope; the contract of
+        // `Integrator::step`), where the guards are evaluated next. Debug builds check x too.
+        let mut last: Option<(f64, S::Aux)> = None;
+        let mut last_x = [0.0; N];
         let mut flow = |t: f64, x: &[f64; N], dx: &mut [f64; N]| {
             let (ok, aux) = sys.flow_aux(&mode, t, x, dx);
-            last = aux.map(|a| (t, *x, a));
+            last = aux.map(|a| (t, a));
+            if cfg!(debug_assertions) {
+                last_x = *x;
+            }
             ok
         };
         let (t1, x1) = match integ.step(&mut flow, z.t, &z.x, t_end, &mut dense) {
@@ -78,10 +82,11 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
             Err(e) => return Stop::Numerical(e),
         };
         let n = guards.len();
-        let aux = last
-            .as_ref()
-            .filter(|(t, x, _)| *t == t1 && *x == x1)
-            .map(|l| &l.2);
+        let aux = last.as_ref().filter(|(t, _)| *t == t1).map(|l| &l.1);
+        debug_assert!(
+            aux.is_none() || last_x == x1,
+            "last stage not at the step's end"
+        );
         sys.guard_values(&z.mode, &guards, t1, &x1, aux, &mut g1[..n]);
         if g1[..n].iter().any(|v| v.is_nan()) {
             return Stop::Numerical(StepError::FlowFailed);
