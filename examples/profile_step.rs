@@ -1,7 +1,9 @@
 //! Steps the benchmark's compass task (1024 envs, control_dt 0.02 s, 1 thread) a fixed number
 //! of times: a stable workload for `perf stat` / `perf record` while tuning the hot loop.
-//! `cargo run --release --example profile_step -- [steps] [task]`, task: compass | impulse | decorator.
+//! `cargo run --release --example profile_step -- [steps] [task] [threads] [rtol]`, task:
+//! compass | impulse | decorator.
 use stepladder_env::batch::TaskBatch;
+use stepladder_env::hybrid::integrator::Method;
 use stepladder_env::model::params::Params;
 use stepladder_env::model::walker::{Gait, ModelOptions};
 use stepladder_env::task::{Actuation, Init, StepOut, TaskConfig, OBS_DIM};
@@ -10,6 +12,8 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let steps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1000);
     let task = args.get(2).map_or("compass", |s| s.as_str());
+    let threads: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let rtol: f64 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1e-8);
     let (cfg, amplitude) = match task {
         "impulse" => (TaskConfig::default(), 0.1),
         "decorator" => (
@@ -35,8 +39,16 @@ fn main() {
             0.0,
         ),
     };
+    let cfg = TaskConfig {
+        method: Method::Dopri5 {
+            rtol,
+            atol: 0.1 * rtol,
+            h_max: 0.02,
+        },
+        ..cfg
+    };
     let n = 1024;
-    let mut b = TaskBatch::new(cfg, n, 0, Some(1)).expect("valid config");
+    let mut b = TaskBatch::new(cfg, n, 0, Some(threads)).expect("valid config");
     let act_dim = cfg.act_dim();
     let mut actions = vec![0.0; n * act_dim];
     let mut obs = vec![0.0f32; n * OBS_DIM];

@@ -170,7 +170,7 @@ impl WalkerSim {
                 self.events.push(e);
                 self.z.x = x;
                 self.z.mode = mode;
-                self.integrator.restart();
+                self.integrator.after_jump();
             }
             Err(b) => {
                 let (f, e) = *b;
@@ -298,7 +298,7 @@ impl WalkerSim {
         event.impulse = self.contact_forces();
         self.events.push(event);
         self.z.mode = mode;
-        self.integrator.restart();
+        self.integrator.after_jump();
         if !feet.iter().any(|c| c.on_ground()) {
             self.status = Some(Failure::Flight);
             self.push_failure(Failure::Flight);

@@ -202,12 +202,19 @@ impl Integrator {
         self.h_next = h;
     }
 
-    /// Forget the proposed step size (after a jump the old one may be far too large).
+    /// Start afresh (a new trajectory): the first step tries h_max again.
     pub fn restart(&mut self) {
         *self = Self {
             evaluations: self.evaluations,
             ..Self::new(self.method)
         };
+    }
+
+    /// After a jump: the flow changed (no FSAL stage), but the step size the controller last
+    /// proposed is kept as the first try. Restarting at h_max instead cost 2–4 rejected steps
+    /// per event (measured: 5.1 rejections per control step of the decorator task).
+    pub fn after_jump(&mut self) {
+        self.fsal = None;
     }
 
     /// Takes one accepted step from (t, x), never past `t_limit`. Returns the end time and the

@@ -152,10 +152,10 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
                     return Stop::EventCap;
                 }
                 if requested {
-                    integ.restart();
+                    integ.after_jump();
                     return Stop::Requested;
                 }
-                integ.restart();
+                integ.after_jump();
                 guards = sys.guards(&z.mode);
                 sys.guard_values(&z.mode, &guards, z.t, &z.x, None, &mut g0[..guards.len()]);
             }
