@@ -94,15 +94,17 @@ fn solve_kkt(
     r: &Vector4<f64>,
     b: &[[f64; 2]; 2],
 ) -> Option<ContactSolution> {
-    let Some(chol) = d_ff.cholesky() else {
+    let Some(chol) = Cholesky4::new(d_ff) else {
         return solve_kkt_dense(d_ff, rows, feet, mu, r, b);
     };
     // A nearly singular D_ff (Garcia's simplest walker: m_leg = 1e-7, i_leg = 0, Cholesky pivot
     // ratio 3e-4) makes J D⁻¹ Wᵀ lose digits the 8 × 8 system keeps (Newton on its step map
     // then stalls): below a pivot ratio of 1e-2 (condition ~1e4; Goswami's and the stepladder's
     // are ≥ 0.2) the dense system is solved instead.
-    let pivots = chol.l_dirty().diagonal();
-    if pivots.min() < 1e-2 * pivots.max() {
+    let pivots: [f64; 4] = std::array::from_fn(|i| chol.l[i][i]);
+    if pivots.iter().copied().fold(f64::INFINITY, f64::min)
+        < 1e-2 * pivots.iter().copied().fold(0.0, f64::max)
+    {
         return solve_kkt_dense(d_ff, rows, feet, mu, r, b);
     }
     let a0 = chol.solve(r);
@@ -220,6 +222,60 @@ fn solve_kkt_dense(
         qdd_f: z.fixed_rows::<4>(0).into_owned(),
         lambda,
     })
+}
+
+/// D = L Lᵀ of a symmetric positive definite 4 × 4 matrix, written out (nalgebra's generic
+/// decomposition and solves were a third of a stepladder control step).
+struct Cholesky4 {
+    l: [[f64; 4]; 4],
+}
+
+impl Cholesky4 {
+    /// `None` unless D is numerically positive definite.
+    fn new(d: &Matrix4<f64>) -> Option<Self> {
+        let mut l = [[0.0; 4]; 4];
+        for j in 0..4 {
+            let mut diag = d[(j, j)];
+            for k in 0..j {
+                diag -= l[j][k] * l[j][k];
+            }
+            if !(diag > 0.0 && diag.is_finite()) {
+                return None;
+            }
+            let ljj = diag.sqrt();
+            l[j][j] = ljj;
+            for i in j + 1..4 {
+                let mut v = d[(i, j)];
+                for k in 0..j {
+                    v -= l[i][k] * l[j][k];
+                }
+                l[i][j] = v / ljj;
+            }
+        }
+        Some(Self { l })
+    }
+
+    /// D⁻¹ b by forward (L y = b) and back (Lᵀ x = y) substitution.
+    fn solve(&self, b: &Vector4<f64>) -> Vector4<f64> {
+        let l = &self.l;
+        let mut y = [0.0; 4];
+        for i in 0..4 {
+            let mut v = b[i];
+            for k in 0..i {
+                v -= l[i][k] * y[k];
+            }
+            y[i] = v / l[i][i];
+        }
+        let mut x = [0.0; 4];
+        for i in (0..4).rev() {
+            let mut v = y[i];
+            for k in i + 1..4 {
+                v -= l[k][i] * x[k];
+            }
+            x[i] = v / l[i][i];
+        }
+        Vector4::from(x)
+    }
 }
 
 /// Solves the leading m × m block of G λ = rhs in place (rhs becomes λ) by Gaussian
