@@ -81,85 +81,126 @@ fn slope_rows(
     )
 }
 
-/// The KKT system of the module doc, solved by its Schur complement. With D_ff = L Lᵀ (SPD):
-/// q̈_f = D_ff⁻¹ (r + Wᵀ λ), and (J_c D_ff⁻¹ Wᵀ) λ = b − J_c D_ff⁻¹ r over the m ≤ 4 active
-/// rows: a 4 × 4 Cholesky and an m × m solve in place of the 8 × 8 LU (which was 42 % of a
-/// stepladder control step; checked against it in the tests). `rows[k]` = (J_t, J_n) of foot k,
-/// `b[k]` its right-hand sides (t, n). `None`: the system is singular.
-fn solve_kkt(
-    d_ff: &Matrix4<f64>,
-    rows: &[[RowVector4<f64>; 2]; 2],
-    feet: [Contact; 2],
+/// The KKT system of the module doc at one state, for any contact set, solved by its Schur
+/// complement. With D_ff = L Lᵀ (SPD): q̈_f = D_ff⁻¹ (r + Wᵀ λ), and (J_c D_ff⁻¹ Wᵀ) λ =
+/// b − J_c D_ff⁻¹ r over the m ≤ 4 active rows: a 4 × 4 Cholesky and an m × m solve in place
+/// of the 8 × 8 LU (which was 42 % of a stepladder control step; checked against it in the
+/// tests). D_ff is factored once and D_ff⁻¹ r, D_ff⁻¹ J_tᵀ, D_ff⁻¹ J_nᵀ of the feet that may
+/// be on the ground are kept, so the contact sets complementarity tries at an event (up to
+/// nine on the same state) cost an m × m solve each.
+pub struct KktSystem {
+    d_ff: Matrix4<f64>,
+    /// (J_t, J_n) of each foot.
+    rows: [[RowVector4<f64>; 2]; 2],
+    /// Right-hand sides (t, n) of each foot's rows.
+    b: [[f64; 2]; 2],
+    r: Vector4<f64>,
     mu: f64,
-    r: &Vector4<f64>,
-    b: &[[f64; 2]; 2],
-) -> Option<ContactSolution> {
-    let Some(chol) = Cholesky4::new(d_ff) else {
-        return solve_kkt_dense(d_ff, rows, feet, mu, r, b);
-    };
-    // A nearly singular D_ff (Garcia's simplest walker: m_leg = 1e-7, i_leg = 0, Cholesky pivot
-    // ratio 3e-4) makes J D⁻¹ Wᵀ lose digits the 8 × 8 system keeps (Newton on its step map
-    // then stalls): below a pivot ratio of 1e-2 (condition ~1e4; Goswami's and the stepladder's
-    // are ≥ 0.2) the dense system is solved instead.
-    let pivots: [f64; 4] = std::array::from_fn(|i| chol.l[i][i]);
-    if pivots.iter().copied().fold(f64::INFINITY, f64::min)
-        < 1e-2 * pivots.iter().copied().fold(0.0, f64::max)
-    {
-        return solve_kkt_dense(d_ff, rows, feet, mu, r, b);
+    /// D_ff⁻¹ r and D_ff⁻¹ J_{k,axis}ᵀ; `None`: D_ff is ill-conditioned, solve densely.
+    schur: Option<(Vector4<f64>, [[Vector4<f64>; 2]; 2])>,
+    /// The feet whose rows were prepared.
+    prepared: [bool; 2],
+}
+
+impl KktSystem {
+    /// `rows[k]` = (J_t, J_n) of foot k, `b[k]` its right-hand sides (t, n), `r` the first
+    /// block's; `feet_may_touch`: the feet any later contact set may hold on the ground.
+    pub fn new(
+        d_ff: Matrix4<f64>,
+        rows: [[RowVector4<f64>; 2]; 2],
+        mu: f64,
+        r: Vector4<f64>,
+        b: [[f64; 2]; 2],
+        feet_may_touch: [bool; 2],
+    ) -> Self {
+        // A nearly singular D_ff (Garcia's simplest walker: m_leg = 1e-7, i_leg = 0, Cholesky
+        // pivot ratio 3e-4) makes J D⁻¹ Wᵀ lose digits the 8 × 8 system keeps (Newton on its
+        // step map then stalls): below a pivot ratio of 1e-2 (condition ~1e4; Goswami's and
+        // the stepladder's are ≥ 0.2) the dense system is solved instead.
+        let schur = Cholesky4::new(&d_ff)
+            .filter(|c| {
+                let pivots: [f64; 4] = std::array::from_fn(|i| c.l[i][i]);
+                let lo = pivots.iter().copied().fold(f64::INFINITY, f64::min);
+                let hi = pivots.iter().copied().fold(0.0, f64::max);
+                lo >= 1e-2 * hi
+            })
+            .map(|chol| {
+                let y = [0, 1].map(|k| {
+                    if feet_may_touch[k] {
+                        rows[k].map(|row| chol.solve(&row.transpose()))
+                    } else {
+                        [Vector4::zeros(); 2]
+                    }
+                });
+                (chol.solve(&r), y)
+            });
+        Self {
+            d_ff,
+            rows,
+            b,
+            r,
+            mu,
+            schur,
+            prepared: feet_may_touch,
+        }
     }
-    let a0 = chol.solve(r);
-    // Active rows: constraint row J, force direction W, right-hand side, (foot, t or n).
-    let mut j = [RowVector4::zeros(); 4];
-    let mut w = [RowVector4::zeros(); 4];
-    let mut rhs_b = [0.0; 4];
-    let mut slot = [(0usize, 0usize); 4];
-    let mut m = 0;
-    for (k, contact) in feet.iter().enumerate() {
-        let [jt, jn] = rows[k];
-        let mut push = |jr: RowVector4<f64>, wr: RowVector4<f64>, br: f64, axis: usize| {
-            (j[m], w[m], rhs_b[m], slot[m]) = (jr, wr, br, (k, axis));
-            m += 1;
+
+    /// The solution for contact states `feet`. `None`: singular.
+    pub fn solve(&self, feet: [Contact; 2]) -> Option<ContactSolution> {
+        debug_assert!((0..2).all(|k| self.prepared[k] || !feet[k].on_ground()));
+        let Some((a0, y)) = &self.schur else {
+            return solve_kkt_dense(&self.d_ff, &self.rows, feet, self.mu, &self.r, &self.b);
         };
-        match *contact {
-            Contact::Off => {}
-            Contact::Stick => {
-                push(jt, jt, b[k][0], 0);
-                push(jn, jn, b[k][1], 1);
-            }
-            Contact::Slide(s) => push(jn, jn - mu * f64::from(s) * jt, b[k][1], 1),
-        }
-    }
-    let mut lambda = [Vector2::zeros(); 2];
-    let mut qdd_f = a0;
-    if m > 0 {
-        let y: [Vector4<f64>; 4] = std::array::from_fn(|c| {
-            if c < m {
-                chol.solve(&w[c].transpose())
-            } else {
-                Vector4::zeros()
-            }
-        });
-        let mut g = [[0.0; 4]; 4];
-        let mut lam = [0.0; 4];
-        for i in 0..m {
-            for c in 0..m {
-                g[i][c] = j[i].dot(&y[c].transpose());
-            }
-            lam[i] = rhs_b[i] - j[i].dot(&a0.transpose());
-        }
-        solve_small(&mut g, &mut lam, m)?;
-        for i in 0..m {
-            qdd_f += y[i] * lam[i];
-            let (k, axis) = slot[i];
-            lambda[k][axis] = lam[i];
-        }
+        let mu = self.mu;
+        // Active rows: constraint row J, D⁻¹ Wᵀ of its force direction, right-hand side,
+        // (foot, t or n). A sliding foot's force direction is W = J_n − μ s J_t.
+        let mut j = [RowVector4::zeros(); 4];
+        let mut yw = [Vector4::zeros(); 4];
+        let mut rhs_b = [0.0; 4];
+        let mut slot = [(0usize, 0usize); 4];
+        let mut m = 0;
         for (k, contact) in feet.iter().enumerate() {
-            if let Contact::Slide(s) = *contact {
-                lambda[k][0] = -mu * f64::from(s) * lambda[k][1];
+            let [jt, jn] = self.rows[k];
+            let mut push = |jr: RowVector4<f64>, yr: Vector4<f64>, br: f64, axis: usize| {
+                (j[m], yw[m], rhs_b[m], slot[m]) = (jr, yr, br, (k, axis));
+                m += 1;
+            };
+            match *contact {
+                Contact::Off => {}
+                Contact::Stick => {
+                    push(jt, y[k][0], self.b[k][0], 0);
+                    push(jn, y[k][1], self.b[k][1], 1);
+                }
+                Contact::Slide(s) => {
+                    push(jn, y[k][1] - mu * f64::from(s) * y[k][0], self.b[k][1], 1)
+                }
             }
         }
+        let mut lambda = [Vector2::zeros(); 2];
+        let mut qdd_f = *a0;
+        if m > 0 {
+            let mut g = [[0.0; 4]; 4];
+            let mut lam = [0.0; 4];
+            for i in 0..m {
+                for c in 0..m {
+                    g[i][c] = j[i].dot(&yw[c].transpose());
+                }
+                lam[i] = rhs_b[i] - j[i].dot(&a0.transpose());
+            }
+            solve_small(&mut g, &mut lam, m)?;
+            for i in 0..m {
+                qdd_f += yw[i] * lam[i];
+                let (k, axis) = slot[i];
+                lambda[k][axis] = lam[i];
+            }
+            for (k, contact) in feet.iter().enumerate() {
+                if let Contact::Slide(s) = *contact {
+                    lambda[k][0] = -mu * f64::from(s) * lambda[k][1];
+                }
+            }
+        }
+        Some(ContactSolution { qdd_f, lambda })
     }
-    Some(ContactSolution { qdd_f, lambda })
 }
 
 /// The same KKT system assembled as the module doc writes it (unknowns q̈_f, then (λ_t, λ_n)
@@ -418,7 +459,8 @@ pub fn accelerations_kkt(
         [-ground.t.dot(&bias), -ground.n.dot(&bias)]
     });
     let d_ff = d.fixed_view::<4, 4>(0, 0).into_owned();
-    let sol = solve_kkt(&d_ff, &both_rows(p, ground, ang), feet, p.mu, &r, &b)?;
+    let on = feet.map(Contact::on_ground);
+    let sol = KktSystem::new(d_ff, both_rows(p, ground, ang), p.mu, r, b, on).solve(feet)?;
     let mut qdd = Vector5::zeros();
     qdd.fixed_rows_mut::<4>(0).copy_from(&sol.qdd_f);
     qdd[4] = theta3_dd;
@@ -437,11 +479,24 @@ pub fn impulse_response(
     feet: [Contact; 2],
     hip_impulse: Vector2<f64>,
 ) -> Option<ContactSolution> {
+    let on = feet.map(Contact::on_ground);
+    impulse_system(p, ground, ang, qd_minus, hip_impulse, on).solve(feet)
+}
+
+/// The impulsive map's KKT system at one state, for the staying sets of an event: r = J_hipᵀ P
+/// and b = −J_c q̇⁻ (the rows that stay have zero velocity after the event).
+pub fn impulse_system(
+    p: &Params,
+    ground: &Ground,
+    ang: &Angles,
+    qd_minus: &Vector5<f64>,
+    hip_impulse: Vector2<f64>,
+    feet_may_stay: [bool; 2],
+) -> KktSystem {
     let j_hip = super::dynamics::hip_jacobian(p, ang);
     let gen = j_hip.transpose() * hip_impulse;
     let r = Vector4::from_fn(|i, _| gen[i]);
     let rows = both_rows(p, ground, ang);
-    // The constraints' right-hand side −J_c q̇⁻: the post-impact velocity of the rows is zero.
     let qd_f = qd_minus.fixed_rows::<4>(0).into_owned();
     let b = [0, 1].map(|k| {
         [
@@ -451,7 +506,7 @@ pub fn impulse_response(
     });
     let d = mass_matrix(p, ang);
     let d_ff = d.fixed_view::<4, 4>(0, 0).into_owned();
-    solve_kkt(&d_ff, &rows, feet, p.mu, &r, &b)
+    KktSystem::new(d_ff, rows, p.mu, r, b, feet_may_stay)
 }
 
 /// Velocity (v_t, v_n) of a foot in the slope frame.
@@ -513,7 +568,9 @@ mod tests {
                 for f0 in states {
                     for f1 in states {
                         let feet = [f0, f1];
-                        let fast = solve_kkt(&d_ff, &rows, feet, p.mu, &rhs_r, &b).unwrap();
+                        let fast = KktSystem::new(d_ff, rows, p.mu, rhs_r, b, [true; 2])
+                            .solve(feet)
+                            .unwrap();
                         let slow = solve_kkt_dense(&d_ff, &rows, feet, p.mu, &rhs_r, &b).unwrap();
                         let scale = 1.0 + slow.qdd_f.norm();
                         assert!((fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale, "{feet:?}");

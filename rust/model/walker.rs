@@ -5,7 +5,7 @@
 use nalgebra::{Vector2, Vector5};
 
 use super::contact::{
-    accelerations, foot_acceleration, foot_velocity, impulse_response, Contact, ContactSolution,
+    accelerations, foot_acceleration, foot_velocity, impulse_system, Contact, ContactSolution,
 };
 use super::decorator::Decorator;
 use super::dynamics::{
@@ -693,6 +693,8 @@ impl Walker {
         } else {
             EventKind::HipImpulse
         };
+        // One factored system for every staying set tried below.
+        let impulses = impulse_system(p, gr, &ang, &qd_m, hip_impulse, candidate);
         let mut slip_only: Option<[Contact; 2]> = None;
         let mut chosen: Option<([Contact; 2], ContactSolution)> = None;
         'sets: for set in order {
@@ -703,7 +705,7 @@ impl Walker {
             for &c0 in opts_k(0) {
                 for &c1 in opts_k(1) {
                     let cand = [c0, c1];
-                    let Some(sol) = impulse_response(p, gr, &ang, &qd_m, cand, hip_impulse) else {
+                    let Some(sol) = impulses.solve(cand) else {
                         continue;
                     };
                     let mut qd_p = qd_m;
@@ -754,10 +756,7 @@ impl Walker {
                 if self.opts.friction == FrictionPolicy::Flag =>
             {
                 violation = true;
-                (
-                    cand,
-                    impulse_response(p, gr, &ang, &qd_m, cand, hip_impulse).expect("solved above"),
-                )
+                (cand, impulses.solve(cand).expect("solved above"))
             }
             // Stick model, no sticking set at all (sticking would need the ground to pull):
             // frictionless, a consistent set always exists (the Delassus matrix is positive
@@ -807,7 +806,7 @@ impl Walker {
                         std::slice::from_ref(&feet[1])
                     } {
                         let cand = [c0, c1];
-                        if let Some(s) = impulse_response(p, gr, &ang, &qd_m, cand, hip_impulse) {
+                        if let Some(s) = impulses.solve(cand) {
                             let cone = (0..2).all(|k| match cand[k] {
                                 Contact::Stick => {
                                     s.lambda[k][1] >= -pull
