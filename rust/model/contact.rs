@@ -81,6 +81,9 @@ fn slope_rows(
     )
 }
 
+/// D_ff⁻¹ r and D_ff⁻¹ J_{k,axis}ᵀ of the feet's rows (k foot, axis t or n).
+type Schur = (Vector4<f64>, [[Vector4<f64>; 2]; 2]);
+
 /// The KKT system of the module doc at one state, for any contact set, solved by its Schur
 /// complement. With D_ff = L Lᵀ (SPD): q̈_f = D_ff⁻¹ (r + Wᵀ λ), and (J_c D_ff⁻¹ Wᵀ) λ =
 /// b − J_c D_ff⁻¹ r over the m ≤ 4 active rows: a 4 × 4 Cholesky and an m × m solve in place
@@ -96,8 +99,8 @@ pub struct KktSystem {
     b: [[f64; 2]; 2],
     r: Vector4<f64>,
     mu: f64,
-    /// D_ff⁻¹ r and D_ff⁻¹ J_{k,axis}ᵀ; `None`: D_ff is ill-conditioned, solve densely.
-    schur: Option<(Vector4<f64>, [[Vector4<f64>; 2]; 2])>,
+    /// `None`: D_ff is ill-conditioned, solve densely.
+    schur: Option<Schur>,
     /// The feet whose rows were prepared.
     prepared: [bool; 2],
 }
