@@ -255,7 +255,7 @@ def main(argv: list[str] | None = None) -> None:
     t_start = time.perf_counter()
     num_envs = [16, 1024] if args.quick else [1, 16, 256, 1024, 4096]
     threads = [1, 2]
-    budget, repeats = (0.03, 3) if args.quick else (0.12, 5)
+    budget, repeats = (0.03, 3) if args.quick else (0.25, 7)
     args.out.mkdir(parents=True, exist_ok=True)
     machine = machine_description()
     sections: list[str] = []

@@ -273,7 +273,7 @@ def measure_memory(n: int) -> dict:
 
 def run_criterion(quick: bool, num_envs: list[int]) -> tuple[list[dict], list[str]]:
     """Runs the criterion group `throughput` with short times; rows from estimates.json."""
-    warm, meas = ("0.1", "0.2") if quick else ("0.3", "0.7")
+    warm, meas = ("0.1", "0.2") if quick else ("0.5", "1.5")
     ns = "|".join(str(n) for n in num_envs)
     filt = f"^throughput/.*/n({ns})/threads"
     env = dict(os.environ)

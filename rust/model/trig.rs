@@ -5,10 +5,13 @@
 //! state needs three sine–cosine pairs ([`Angles`]), and every difference follows by the
 //! addition theorems (exact to rounding, ≤ 2 ulp of 1).
 //!
-//! [`sin_cos`] is our own (fdlibm's polynomial kernels after a Cody–Waite reduction by π/2):
-//! measured 3.4× cheaper than the libm call it replaces (which saves and restores the rounding
-//! mode on every call; it was 29 % of a control step), within 1 ulp of it (a test), and the
-//! same bits on every platform, so results do not depend on the C library's version.
+//! [`sin_cos`] is our own (fdlibm's polynomial kernels after a Cody–Waite reduction by π/2),
+//! within 1 ulp of the C library's (a test). In a tight loop it costs what glibc's does
+//! (`cargo bench --bench batch -- sin_cos`: 8.4 vs 7.1 µs per 1024 pairs), but it inlines into
+//! the flow, and it gives the same bits on every platform, so results do not depend on the C
+//! library's version. Together with computing [`Angles`] once per state (libm's sincos was
+//! 29 % of a control step, called ~50 times per step) it took the compass control step from
+//! 1.93 to 1.32 ms per 1024 envs.
 
 /// (sin x, cos x). |error| ≤ 1 ulp for |x| ≤ 1e5 (one-round reduction, plenty for angles);
 /// beyond that, and for NaN, the standard library's.
