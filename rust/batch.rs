@@ -11,6 +11,13 @@ use crate::model::walker::EventKind;
 use crate::sim::WalkerSim;
 use crate::task::{ConfigError, StepOut, TaskConfig, TaskEnv, OBS_DIM};
 
+/// Run on the caller's thread: with one thread, or one chunk, waking the pool buys nothing
+/// and costs (measured: 3 % of a 1024-env step on 1 thread; at N = 1 on 2 threads 18.6 µs per
+/// step against 2.1 µs on the caller's). The work per env is the same either way.
+fn sequential(pool: &rayon::ThreadPool, num_envs: usize) -> bool {
+    pool.current_num_threads() == 1 || num_envs <= CHUNK
+}
+
 /// One chunk of a batch step: envs, their actions, observations and step outputs.
 type Chunk<'a> = (
     ((&'a mut [TaskEnv], &'a [f64]), &'a mut [f32]),
@@ -52,17 +59,21 @@ impl SimBatch {
     /// after its first event of that kind (e.g. decide at each touchdown).
     pub fn advance_until(&mut self, duration: f64, until: Option<EventKind>) {
         let sims = &mut self.sims;
-        self.pool.install(|| {
-            sims.par_chunks_mut(CHUNK).for_each(|chunk| {
-                for s in chunk {
-                    s.clear_events();
-                    match until {
-                        None => s.advance(duration),
-                        Some(kind) => s.advance_until(duration, |e| e.kind == kind),
-                    };
-                }
-            })
-        });
+        let chunk = |chunk: &mut [WalkerSim]| {
+            for s in chunk {
+                s.clear_events();
+                match until {
+                    None => s.advance(duration),
+                    Some(kind) => s.advance_until(duration, |e| e.kind == kind),
+                };
+            }
+        };
+        if sequential(&self.pool, sims.len()) {
+            sims.chunks_mut(CHUNK).for_each(chunk);
+        } else {
+            self.pool
+                .install(|| sims.par_chunks_mut(CHUNK).for_each(chunk));
+        }
     }
 
     /// Applies a hip impulse per env (events of the call replace the previous).
@@ -146,8 +157,7 @@ impl TaskBatch {
                 env.observe(&mut obs[k * OBS_DIM..(k + 1) * OBS_DIM]);
             }
         };
-        if self.pool.current_num_threads() == 1 {
-            // One thread: on the caller's, without waking the pool's (3 % of a batch step).
+        if sequential(&self.pool, envs.len()) {
             envs.chunks_mut(CHUNK)
                 .zip(actions.chunks(CHUNK * act_dim))
                 .zip(obs.chunks_mut(CHUNK * OBS_DIM))
