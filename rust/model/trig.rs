@@ -50,6 +50,11 @@ fn reduced_sin_cos(x: f64) -> (f64, f64) {
     const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
     const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
     const TO_INT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52: round to nearest integer
+                                                 // |x| ≤ π/4 (a walker's leg angles, nearly always): k = 0, y0 = x, y1 = 0 exactly, so the
+                                                 // kernels directly give the same bits without the reduction's dependent chain.
+    if x.abs() <= std::f64::consts::FRAC_PI_4 {
+        return (kernel_sin(x, 0.0), kernel_cos(x, 0.0));
+    }
     let k = (x * INV_PIO2 + TO_INT) - TO_INT;
     let r = x - k * PIO2_1;
     let w = k * PIO2_1T;
@@ -193,6 +198,31 @@ mod tests {
         }
         for x in [0.0, -0.0, 1e-300, 5e-324, 1e5, -1e5] {
             check(x);
+        }
+    }
+
+    /// The short path for |x| ≤ π/4 is the reduction's k = 0 case, bit for bit.
+    #[test]
+    fn short_path_is_the_reduced_path() {
+        let reduce = |x: f64| {
+            const TO_INT: f64 = 6_755_399_441_055_744.0;
+            let k = (x * std::f64::consts::FRAC_2_PI + TO_INT) - TO_INT;
+            assert_eq!(k, 0.0);
+            let r = x - k * 1.570_796_326_734_125_6;
+            let w = k * 6.077_100_506_506_192e-11;
+            let y0 = r - w;
+            let y1 = (r - y0) - w;
+            (kernel_sin(y0, y1), kernel_cos(y0, y1))
+        };
+        for i in -1000..=1000 {
+            let x = f64::from(i) / 1000.0 * std::f64::consts::FRAC_PI_4;
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = reduce(x);
+            assert_eq!(
+                (s.to_bits(), c.to_bits()),
+                (s0.to_bits(), c0.to_bits()),
+                "{x}"
+            );
         }
     }
 
