@@ -23,8 +23,8 @@ pub enum Method {
 /// against 1e-6 and 1e-7 s); rtol 1e-8 is kept because the energy ledger's identity then holds
 /// to ~1e-8 (issue 2); rtol 1e-9 costs 1.5×. rk4 needs h = 0.01 to meet the target (2.4 µs);
 /// h_max = 0.05 misses it below rtol 1e-8. For the batched control step at control_dt = 0.02 s
-/// rtol 1e-6 is 16 % cheaper (fewer rejected steps: 0.86 vs 1.03 ms per 1024 envs, criterion)
-/// at the same accuracy there.
+/// rtol 1e-6 is 11–16 % cheaper (fewer rejected steps: 0.78–0.80 vs 0.90–0.93 ms per 1024
+/// envs, criterion `task_step_1024`) at the same accuracy there.
 impl Default for Method {
     fn default() -> Self {
         Method::Dopri5 {
