@@ -68,14 +68,21 @@ fn bench_task(c: &mut Criterion) {
             let actions = vec![0.0; N * 2];
             let mut obs = vec![0.0f32; N * OBS_DIM];
             let mut out = vec![StepOut::default(); N];
-            let mut steps = 0usize;
+            let mut mask = vec![false; N];
             group.bench_function(format!("{label}/threads{threads}"), |bench| {
                 bench.iter(|| {
                     b.step(&actions, &mut obs, &mut out);
-                    steps += 1;
-                    // Keep the walkers walking: reset the (rare) failed ones, every 100 steps all.
-                    if steps % 100 == 0 || out.iter().any(|o| o.terminated) {
-                        b.reset(None, None, &mut obs);
+                    // The passive gait is stable: a failed env (none in practice) is reset in
+                    // place, as the vector envs do. (Until 2026-12-12 this bench also reset all
+                    // 1024 envs every 100 steps, serially: ~5 % of the measured time that was
+                    // not env-steps.)
+                    let mut any = false;
+                    for (m, o) in mask.iter_mut().zip(&out) {
+                        *m = o.terminated;
+                        any |= o.terminated;
+                    }
+                    if any {
+                        b.reset(None, Some(&mask), &mut obs);
                     }
                 })
             });
