@@ -8,6 +8,10 @@
 //! J_c: the active constraint rows (t and n of a sticking foot, n of a sliding one);
 //! W: the force directions (= J_c for sticking rows, J_n − μ s J_t for a foot sliding with
 //! sign(v_t) = s, whose friction is λ_t = −μ s λ_n).
+//!
+//! Solved by the Schur complement on J_c ([`KktSystem`]), the 8 × 8 system as written being the
+//! fallback for an ill-conditioned D_ff and the tests' reference; single support on a sticking
+//! foot and the rigid arch have closed forms ([`accelerations`]).
 
 use nalgebra::{Matrix4, RowVector4, SMatrix, SVector, Vector2, Vector4, Vector5};
 
