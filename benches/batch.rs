@@ -68,22 +68,13 @@ fn bench_task(c: &mut Criterion) {
             let actions = vec![0.0; N * 2];
             let mut obs = vec![0.0f32; N * OBS_DIM];
             let mut out = vec![StepOut::default(); N];
-            let mut mask = vec![false; N];
             group.bench_function(format!("{label}/threads{threads}"), |bench| {
                 bench.iter(|| {
                     b.step(&actions, &mut obs, &mut out);
                     // The passive gait is stable: a failed env (none in practice) is reset in
                     // place, as the vector envs do. (Until 2026-12-12 this bench also reset all
-                    // 1024 envs every 100 steps, serially: ~5 % of the measured time that was
-                    // not env-steps.)
-                    let mut any = false;
-                    for (m, o) in mask.iter_mut().zip(&out) {
-                        *m = o.terminated;
-                        any |= o.terminated;
-                    }
-                    if any {
-                        b.reset(None, Some(&mask), &mut obs);
-                    }
+                    // 1024 envs every 100 steps, serially: time that was not env-steps.)
+                    b.reset_terminated(&out, &mut obs);
                 })
             });
         }
@@ -136,7 +127,6 @@ fn bench_throughput(c: &mut Criterion) {
                 let mut actions = vec![0.0; n * act_dim];
                 let mut obs = vec![0.0f32; n * OBS_DIM];
                 let mut out = vec![StepOut::default(); n];
-                let mut mask = vec![false; n];
                 // A fixed-seed LCG: the actions are reproducible and cost nothing next to a step.
                 let mut lcg: u64 = 0x9E37_79B9_7F4A_7C15;
                 b.reset(None, None, &mut obs);
@@ -152,14 +142,7 @@ fn bench_throughput(c: &mut Criterion) {
                             }
                         }
                         b.step(&actions, &mut obs, &mut out);
-                        let mut any = false;
-                        for (m, o) in mask.iter_mut().zip(&out) {
-                            *m = o.terminated;
-                            any |= o.terminated;
-                        }
-                        if any {
-                            b.reset(None, Some(&mask), &mut obs);
-                        }
+                        b.reset_terminated(&out, &mut obs);
                     })
                 });
             }

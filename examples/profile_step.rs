@@ -6,6 +6,7 @@ use stepladder_env::batch::TaskBatch;
 use stepladder_env::hybrid::integrator::Method;
 use stepladder_env::model::params::Params;
 use stepladder_env::model::walker::{Gait, ModelOptions};
+use stepladder_env::rng::Rng;
 use stepladder_env::task::{Actuation, Init, StepOut, TaskConfig, OBS_DIM};
 
 fn main() {
@@ -53,25 +54,16 @@ fn main() {
     let mut actions = vec![0.0; n * act_dim];
     let mut obs = vec![0.0f32; n * OBS_DIM];
     let mut out = vec![StepOut::default(); n];
-    let mut mask = vec![false; n];
-    let mut lcg: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut rng = Rng::new(0x9E37_79B9_7F4A_7C15);
     let t0 = std::time::Instant::now();
     let mut events = 0u64;
     for _ in 0..steps {
         for a in actions.iter_mut() {
-            lcg = lcg
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            *a = amplitude * (2.0 * ((lcg >> 11) as f64 / (1u64 << 53) as f64) - 1.0);
+            *a = amplitude * rng.symmetric();
         }
         b.step(&actions, &mut obs, &mut out);
-        for (m, o) in mask.iter_mut().zip(&out) {
-            *m = o.terminated;
-            events += u64::from(o.n_events);
-        }
-        if mask.iter().any(|&m| m) {
-            b.reset(None, Some(&mask), &mut obs);
-        }
+        events += out.iter().map(|o| u64::from(o.n_events)).sum::<u64>();
+        b.reset_terminated(&out, &mut obs);
     }
     let dt = t0.elapsed().as_secs_f64();
     let evals: u64 = b.envs.iter().map(|e| e.sim.integrator.evaluations).sum();

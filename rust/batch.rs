@@ -145,6 +145,17 @@ impl TaskBatch {
         }
     }
 
+    /// Resets, in place, the envs whose step in `out` ended their episode (as the vector envs
+    /// do) and writes every env's observation; returns whether any was reset.
+    pub fn reset_terminated(&mut self, out: &[StepOut], obs: &mut [f32]) -> bool {
+        if !out.iter().any(|o| o.terminated) {
+            return false;
+        }
+        let mask: Vec<bool> = out.iter().map(|o| o.terminated).collect();
+        self.reset(None, Some(&mask), obs);
+        true
+    }
+
     /// One control step of every env: actions (N × act_dim, row-major) in, observations
     /// (N × OBS_DIM) and per-env step outputs out.
     pub fn step(&mut self, actions: &[f64], obs: &mut [f32], out: &mut [StepOut]) {

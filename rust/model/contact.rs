@@ -272,8 +272,9 @@ fn solve_kkt_dense(
     })
 }
 
-/// D = L Lᵀ of a symmetric positive definite 4 × 4 matrix, written out (nalgebra's generic
-/// decomposition and solves were a third of a stepladder control step).
+/// D = L Lᵀ of a symmetric positive definite 4 × 4 matrix, written out: with nalgebra's generic
+/// decomposition and solves the Schur solver was 36 % of a stepladder control step; written
+/// out, the decorator task went from 19.0 to 17.1 µs per env-step.
 struct Cholesky4 {
     l: [[f64; 4]; 4],
 }
@@ -546,13 +547,8 @@ mod tests {
     use super::*;
     #[test]
     fn schur_solver_matches_the_dense_kkt_system() {
-        let mut seed = 3u64;
-        let mut r = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rng = crate::rng::Rng::new(3);
+        let mut r = || rng.symmetric();
         let states = [
             Contact::Off,
             Contact::Stick,

@@ -5,13 +5,14 @@
 //! state needs three sine–cosine pairs ([`Angles`]), and every difference follows by the
 //! addition theorems (exact to rounding, ≤ 2 ulp of 1).
 //!
-//! [`sin_cos`] is our own (fdlibm's polynomial kernels after a Cody–Waite reduction by π/2),
-//! within 1 ulp of the C library's (a test). In a tight loop it costs what glibc's does
-//! (`cargo bench --bench batch -- sin_cos`: 8.4 vs 7.1 µs per 1024 pairs), but it inlines into
-//! the flow, and it gives the same bits on every platform, so results do not depend on the C
-//! library's version. Together with computing [`Angles`] once per state (libm's sincos was
-//! 29 % of a control step, called ~50 times per step) it took the compass control step from
-//! 1.93 to 1.32 ms per 1024 envs.
+//! [`sin_cos`] is our own (fdlibm's polynomial kernels after a Cody–Waite reduction by π/2,
+//! which |x| ≤ π/4 skips), within 1 ulp of the C library's (a test). In a tight loop over
+//! angles in [−1.5, 1.5] it costs what glibc's does (`cargo bench --bench batch -- sin_cos`:
+//! 7.1 vs 7.0 µs per 1024 pairs), but it inlines into the flow, and it gives the same bits on
+//! every platform, so results do not depend on the C library's version. Together with
+//! computing [`Angles`] once per state (libm's sincos was 29 % of a control step) it took the
+//! compass control step from 1.93 to 1.32 ms per 1024 envs; the short path for |x| ≤ π/4 then
+//! 0.93 → 0.83 µs per env-step.
 
 /// (sin x, cos x). |error| ≤ 1 ulp for |x| ≤ 1e5 (one-round reduction, plenty for angles);
 /// beyond that, and for NaN, the standard library's.
@@ -21,23 +22,6 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
         return x.sin_cos();
     }
     reduced_sin_cos(x)
-}
-
-/// [`sin_cos`] of two angles at once (a state has two leg angles): in range, both lanes run
-/// the same operations side by side, which the compiler packs into one SIMD register.
-/// Bit for bit the scalar results.
-#[inline]
-pub fn sin_cos2(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
-    if x.iter().any(|v| v.is_nan() || v.abs() > 1e5) {
-        let (a, b) = (sin_cos(x[0]), sin_cos(x[1]));
-        return ([a.0, b.0], [a.1, b.1]);
-    }
-    let mut s = [0.0; 2];
-    let mut c = [0.0; 2];
-    for i in 0..2 {
-        (s[i], c[i]) = reduced_sin_cos(x[i]);
-    }
-    (s, c)
 }
 
 /// Cody–Waite reduction x = k π/2 + (y0 + y1), then fdlibm's kernels and the quadrant of k.
@@ -117,7 +101,8 @@ impl Angles {
     /// From θ1, θ2, θ3. A zero θ3 (no decorator) costs nothing.
     #[inline]
     pub fn new(th1: f64, th2: f64, th3: f64) -> Self {
-        let ([s1, s2], [c1, c2]) = sin_cos2([th1, th2]);
+        let (s1, c1) = sin_cos(th1);
+        let (s2, c2) = sin_cos(th2);
         let (s3, c3) = if th3 == 0.0 { (0.0, 1.0) } else { sin_cos(th3) };
         Self {
             s: [s1, s2, s3],
@@ -223,24 +208,6 @@ mod tests {
                 (s0.to_bits(), c0.to_bits()),
                 "{x}"
             );
-        }
-    }
-
-    #[test]
-    fn two_lanes_are_the_scalar_bits() {
-        for (a, b) in [
-            (0.3, -2.9),
-            (1e4, 7.0),
-            (-0.0, 1e-9),
-            (1e6, 0.5),
-            (f64::NAN, 0.2),
-        ] {
-            let (s, c) = sin_cos2([a, b]);
-            for (i, v) in [a, b].into_iter().enumerate() {
-                let (s1, c1) = sin_cos(v);
-                assert_eq!(s[i].to_bits(), s1.to_bits(), "{v}");
-                assert_eq!(c[i].to_bits(), c1.to_bits(), "{v}");
-            }
         }
     }
 

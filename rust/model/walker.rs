@@ -1193,13 +1193,8 @@ mod tests {
     /// then reuses its last stage, the guards their forces).
     #[test]
     fn single_support_projection_keeps_the_flow() {
-        let mut seed = 11u64;
-        let mut r = || {
-            seed = seed
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rng = crate::rng::Rng::new(11);
+        let mut r = || rng.symmetric();
         for preset in ["goswami", "stepladder"] {
             let mut p = Params::preset(preset).unwrap();
             p.slope = 0.03;
