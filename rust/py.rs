@@ -385,6 +385,18 @@ fn rows5<'py>(
         .into_pyarray(py)
 }
 
+/// (N, k) array from k values per row.
+fn flat_rows<'py, T: numpy::Element>(
+    py: Python<'py>,
+    values: impl Iterator<Item = T>,
+    k: usize,
+) -> Bound<'py, numpy::PyArray2<T>> {
+    let v: Vec<T> = values.collect();
+    Array2::from_shape_vec((v.len() / k, k), v)
+        .expect("shape")
+        .into_pyarray(py)
+}
+
 /// (N, 2) contact-state codes of per-env feet.
 fn feet_codes<'py>(
     py: Python<'py>,
@@ -983,6 +995,8 @@ pub struct PyTaskBatch {
     out: Vec<StepOut>,
     seed: u64,
     num_threads: Option<usize>,
+    /// Seconds spent in the Rust batch step (GIL released), summed over `step` calls.
+    step_seconds: f64,
 }
 
 #[pymethods]
@@ -1016,7 +1030,16 @@ impl PyTaskBatch {
             out: vec![StepOut::default(); num_envs],
             seed,
             num_threads: threads,
+            step_seconds: 0.0,
         })
+    }
+
+    /// Wall seconds spent in the Rust batch step (the GIL released), summed over all `step`
+    /// calls: what a Python caller's time per step is compared against to get its overhead
+    /// in the same calls (`benchmarks/`).
+    #[getter]
+    fn step_seconds(&self) -> f64 {
+        self.step_seconds
     }
 
     /// Bit-exact snapshot of every env, (N, SNAPSHOT_WORDS) uint64: restoring it with
@@ -1243,7 +1266,9 @@ impl PyTaskBatch {
         let act_dim = self.batch.cfg.act_dim();
         let (acts, _) = f64_array(actions, "actions", &[Some(n), Some(act_dim)])?;
         let (batch, obs, out) = (&mut self.batch, &mut self.obs, &mut self.out);
+        let t0 = std::time::Instant::now();
         py.detach(|| batch.step(&acts, obs, out));
+        self.step_seconds += t0.elapsed().as_secs_f64();
         let o = &self.out;
         let col = |f: &dyn Fn(&StepOut) -> f64| Array1::from_iter(o.iter().map(f)).into_pyarray(py);
         let info = PyDict::new(py);
@@ -1265,29 +1290,17 @@ impl PyTaskBatch {
             "n_events",
             Array1::from_iter(o.iter().map(|s| s.n_events)).into_pyarray(py),
         )?;
-        let envs = &self.batch.envs;
-        let support = |e: &crate::task::TaskEnv| -> u8 {
-            match e.sim.z.mode.support_name() {
-                "A" => 1,
-                "B" => 2,
-                "DS" => 3,
-                _ => 0,
-            }
-        };
+        // The post-step state comes from `out` (filled by the workers), not from a serial
+        // pass over the envs' memory (5.5 kB each): at 1024 envs that pass was most of the
+        // binding's overhead over the Rust batch.
         info.set_item(
             "support",
-            Array1::from_iter(envs.iter().map(support)).into_pyarray(py),
+            Array1::from_iter(o.iter().map(|s| s.support)).into_pyarray(py),
         )?;
-        info.set_item(
-            "t",
-            Array1::from_iter(envs.iter().map(|e| e.sim.z.t)).into_pyarray(py),
-        )?;
-        info.set_item("q", rows5(py, envs.iter().map(|e| e.sim.q())))?;
-        info.set_item("qd", rows5(py, envs.iter().map(|e| e.sim.qd())))?;
-        info.set_item(
-            "feet",
-            feet_codes(py, envs.iter().map(|e| e.sim.z.mode.feet)),
-        )?;
+        info.set_item("t", col(&|s| s.t))?;
+        info.set_item("q", flat_rows(py, o.iter().flat_map(|s| s.q), 5))?;
+        info.set_item("qd", flat_rows(py, o.iter().flat_map(|s| s.qd), 5))?;
+        info.set_item("feet", flat_rows(py, o.iter().flat_map(|s| s.feet), 2))?;
         let reward = col(&|s| s.reward);
         let terminated = Array1::from_iter(o.iter().map(|s| s.terminated)).into_pyarray(py);
         let obs = Array2::from_shape_vec((n, OBS_DIM), self.obs.clone())

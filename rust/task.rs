@@ -315,6 +315,15 @@ pub struct StepOut {
     pub cost_of_transport: f64,
     pub failure: u8,
     pub n_events: u32,
+    /// The state after the step (filled on the worker thread, so the bindings build their
+    /// info arrays from this compact array instead of a serial pass over the envs).
+    pub t: f64,
+    pub q: [f64; 5],
+    pub qd: [f64; 5],
+    /// Contact codes of feet A, B ([`Contact::code`]).
+    pub feet: [u8; 2],
+    /// 0 flight, 1 on A, 2 on B, 3 double support.
+    pub support: u8,
 }
 
 impl TaskEnv {
@@ -532,8 +541,18 @@ impl TaskEnv {
             },
             failure: self.sim.status.map_or(0, |f| f as u8),
             n_events: self.sim.events.len() as u32,
+            t: self.sim.z.t,
+            q: self.sim.q().into(),
+            qd: self.sim.qd().into(),
+            feet: self.sim.z.mode.feet.map(Contact::code),
+            support: support_code(self.sim.z.mode.feet),
         }
     }
+}
+
+/// 0 flight, 1 on A, 2 on B, 3 double support.
+pub fn support_code(feet: [Contact; 2]) -> u8 {
+    u8::from(feet[0].on_ground()) | (u8::from(feet[1].on_ground()) << 1)
 }
 
 #[cfg(test)]

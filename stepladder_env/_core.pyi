@@ -184,6 +184,11 @@ class TaskBatch:
     def act_dim(self) -> int: ...
     @property
     def obs_names(self) -> list[str]: ...
+    @property
+    def step_seconds(self) -> float:
+        """Wall seconds spent in the Rust batch step (the GIL released), summed over all `step`
+        calls: what a Python caller's time per step is compared against to get its overhead
+        in the same calls (`benchmarks/`)."""
     def reset(self, seeds: ArrayLike | None = None, mask: ArrayLike | None = None) -> NDArray[np.float32]:
         """Resets the masked envs (all if None), reseeding those given seeds (N,) uint64;
         returns every env's observation (N, obs_dim)."""

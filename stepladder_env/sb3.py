@@ -60,6 +60,9 @@ INFO_KEYS: tuple[str, ...] = (
     "n_events",
 )
 
+#: info["failure"] per failure code: "" for none (code 0), else its name.
+_FAILURE_LABELS: dict[int, str] = {0: "", **_core.FAILURE_NAMES}
+
 
 def _env_class(env_id: str) -> tuple[type[StepladderEnv], int | None]:
     """The environment class and registered ``max_episode_steps`` of a registered id."""
@@ -224,15 +227,13 @@ class StepladderVecEnv(VecEnv):
             truncated = (self._elapsed >= self.max_episode_steps) & ~terminated
         dones = terminated | truncated
 
-        columns = {key: info[key].tolist() for key in INFO_KEYS if key in info}
-        failures = info["failure"].tolist()
-        support = info["support"].tolist()
-        infos: list[dict[str, Any]] = []
-        for i in range(self.num_envs):
-            entry = {key: column[i] for key, column in columns.items()}
-            entry["failure"] = _core.FAILURE_NAMES[failures[i]] if failures[i] else ""
-            entry["mode"] = _core.SUPPORT_NAMES[support[i]]
-            infos.append(entry)
+        # One dict per env (SB3's contract), built row-wise at C speed: zip over the columns'
+        # lists (a per-key Python loop over the envs was 1.1 ms per step at 1024 envs).
+        keys = [key for key in INFO_KEYS if key in info] + ["failure", "mode"]
+        columns = [info[key].tolist() for key in keys[:-2]]
+        columns.append([_FAILURE_LABELS[f] for f in info["failure"].tolist()])
+        columns.append([_core.SUPPORT_NAMES[s] for s in info["support"].tolist()])
+        infos: list[dict[str, Any]] = [dict(zip(keys, row)) for row in zip(*columns)]
         if dones.any():
             for k in np.flatnonzero(dones).tolist():
                 infos[k]["terminal_observation"] = obs[k].copy()

@@ -210,13 +210,15 @@ class StepladderVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], ND
                     final_obs[i] = obs[i].copy()
                 out_info["final_obs"] = final_obs
                 out_info["_final_obs"] = reset_now.copy()
-                out_info["final_info"] = self._with_masks(info, reset_now)
+                out_info["final_info"] = self._with_masks(
+                    {key: value.copy() for key, value in info.items()}, reset_now)
                 out_info["_final_info"] = reset_now.copy()
                 obs[reset_now] = self._batch.reset(None, reset_now)[reset_now]
                 self._elapsed[reset_now] = 0
         else:
             out_info = self._with_masks(info, ~reset_now)
-        self._update_render_state(info, reset_now)
+        if self.render_mode is not None:
+            self._update_render_state(info, reset_now)
         return obs, reward, terminated, truncated, out_info
 
     def events(self) -> list[list[dict[str, Any]]]:
@@ -262,9 +264,12 @@ class StepladderVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], ND
 
     @staticmethod
     def _with_masks(info: dict[str, Any], valid: NDArray[np.bool_]) -> dict[str, Any]:
+        """Gymnasium's vector info: every entry with its `_key` mask. The binding's arrays are
+        fresh each step and are handed out as they are (copying them was a third of this
+        env's overhead over the binding at 1024 envs); `final_info` gets copies."""
         out: dict[str, Any] = {}
         for key, value in info.items():
-            out[key] = np.array(value, copy=True)
+            out[key] = value
             out[f"_{key}"] = valid.copy()
         return out
 

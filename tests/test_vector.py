@@ -1,12 +1,15 @@
 """The native vector environment: make_vec, the autoreset modes against Gymnasium's own
 SyncVectorEnv of the single environment, final observations, truncation, seeds, threads."""
 
+import time
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
 import stepladder_env
+from stepladder_env import _core
 from stepladder_env.vector import StepladderVectorEnv
 
 IDS = stepladder_env.ENV_IDS
@@ -226,3 +229,36 @@ def test_bad_actions_and_seeds_name_the_argument():
         env.reset(seed=[1, 2, 3])
     with pytest.raises(ValueError, match="reset_mask"):
         env.reset(options={"reset_mask": np.array([1, 0])})
+
+
+def test_step_info_state_is_the_batch_state_after_the_step():
+    """info's t, q, qd, feet and support come from the workers' per-env outputs: they must be
+    the state the batch holds after the step (some envs sliding, some in flight)."""
+    batch = _core.TaskBatch({"impulse_max": 6.0}, 64, 3, 2)
+    batch.reset()
+    rng = np.random.default_rng(0)
+    seen_support = set()
+    for _ in range(20):
+        _, _, terminated, info = batch.step(rng.uniform(-1, 1, (64, 2)))
+        assert np.array_equal(info["t"], batch.t)
+        assert np.array_equal(info["q"], batch.q)
+        assert np.array_equal(info["qd"], batch.qd)
+        assert np.array_equal(info["feet"], batch.feet)
+        names = [_core.SUPPORT_NAMES[s] for s in info["support"].tolist()]
+        assert names == batch.mode
+        seen_support.update(names)
+        if terminated.any():
+            batch.reset(mask=terminated)
+    assert len(seen_support) >= 2, seen_support
+
+
+def test_step_seconds_counts_the_rust_step_only():
+    batch = _core.TaskBatch(None, 8, 0, 1)
+    batch.reset()
+    assert batch.step_seconds == 0.0
+    t0 = time.perf_counter()
+    for _ in range(5):
+        batch.step(np.zeros((8, 2)))
+    wall = time.perf_counter() - t0
+    batch.reset()  # not a step: not counted
+    assert 0.0 < batch.step_seconds < wall
