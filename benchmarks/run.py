@@ -67,7 +67,9 @@ def throughput_tables(rows: list[dict], num_envs: list[int], threads: list[int])
 
 
 def overhead_table(rows: list[dict], n: int, threads: list[int]) -> str:
-    """Time per batch step of each Python path relative to the Rust batch alone at N = n."""
+    """Python overhead at N = n: the time of each Python path's calls outside the Rust batch
+    step, over the Rust step time, both from the same calls (the batch's `step_seconds`); and
+    for comparison against separately timed references (other moments of the machine's load)."""
     by = {(r["task"], r["path"], r["num_envs"], r["threads"]): r for r in rows
           if r["section"] == "throughput"}
     body = []
@@ -80,21 +82,22 @@ def overhead_table(rows: list[dict], n: int, threads: list[int]) -> str:
             cells = [task, str(th)]
             for path in ("core", "make_vec", "sb3"):
                 r = by.get((task, path, n, th))
-                cells.append(_fmt(r["s_per_batch_step"] / rust["s_per_batch_step"] - 1)
-                             if (r and rust) else "–")
-            for path in ("make_vec", "sb3"):
-                r = by.get((task, path, n, th))
-                cells.append(_fmt(r["s_per_batch_step"] / core["s_per_batch_step"] - 1)
-                             if r else "–")
+                cells.append(_fmt(r["overhead_in_call"]) if r and "overhead_in_call" in r
+                             else "–")
+            r = by.get((task, "make_vec", n, th))
+            cells.append(_fmt(r["s_per_batch_step"] / rust["s_per_batch_step"] - 1)
+                         if (r and rust) else "–")
             sim = by.get((task, "sim_advance", n, th))
             cells.append(_fmt(core["s_per_batch_step"] / sim["s_per_batch_step"] - 1)
                          if sim else "–")
             body.append(cells)
-    return (f"Python overhead at N = {n}: (t_path − t_ref) / t_ref per batch step "
-            "(target ≤ 0.10 for the vector env vs the Rust batch)\n\n"
-            + _table(["task", "threads", "core vs rust", "make_vec vs rust", "sb3 vs rust",
-                      "make_vec vs core (interleaved)", "sb3 vs core (interleaved)",
-                      "core vs Simulator.advance (interleaved)"], body))
+    return (f"Python overhead at N = {n}: time outside the Rust batch step / time in it, in "
+            "the same calls (target ≤ 0.10 for the vector env, make_vec); last two columns: "
+            "against references timed separately (criterion in another process; "
+            "Simulator.advance interleaved), which carry the machine's drift\n\n"
+            + _table(["task", "threads", "core binding (in call)", "make_vec (in call)",
+                      "sb3 VecEnv (in call)", "make_vec vs criterion rust",
+                      "core vs Simulator.advance"], body))
 
 
 def peer_table(rows: list[dict], num_envs: list[int], threads: list[int]) -> str:

@@ -70,6 +70,11 @@ class _Cycle:
         return self.items[self.i]
 
 
+def _batch_of(env: Any) -> Any:
+    """The `_core.TaskBatch` under a make_vec or SB3 env."""
+    return getattr(env, "unwrapped", env)._batch
+
+
 def _core_stepper(env_id: str, n: int, threads: int, amplitude: float, stats: dict[str, int]):
     from stepladder_env import _core
 
@@ -175,7 +180,7 @@ def measure_python_paths(num_envs: list[int], threads_list: list[int], budget_s:
         for n in num_envs:
             for threads in threads_list:
                 stats = {"env_steps": 0, "resets": 0}
-                core_step, _ = _core_stepper(env_id, n, threads, amplitude, stats)
+                core_step, core_batch = _core_stepper(env_id, n, threads, amplitude, stats)
                 paths = {"core": core_step}
                 builders = {
                     "make_vec": partial(_make_vec_stepper, env_id, n, threads, amplitude),
@@ -190,23 +195,34 @@ def measure_python_paths(num_envs: list[int], threads_list: list[int], budget_s:
                     if envpool_note is None:
                         builders["envpool_acrobot"] = partial(_acrobot_envpool_stepper, n,
                                                               threads)
+                batches = {"core": core_batch}
                 for name, build in builders.items():
                     if name in broken:
                         continue
                     # The Python package is developed alongside: a path that does not build
                     # or step is skipped with its error, the other paths still run.
                     try:
-                        step, _ = build()
+                        step, obj = build()
                         step()
                         paths[name] = step
+                        if name in ("make_vec", "sb3"):
+                            batches[name] = _batch_of(obj)
                     except Exception as e:
                         broken.add(name)
                         notes.append(f"{name} skipped ({env_id}, N={n}, threads={threads}): "
                                      f"{type(e).__name__}: {e}")
                 times: dict[str, list[float]] = {p: [] for p in paths}
+                # Python paths over a TaskBatch: the share of each call outside the Rust step,
+                # from the batch's own clock in the very calls timed (immune to load drifts).
+                in_rust = {p: [0.0, 0.0] for p in batches}
                 for _ in range(repeats):
                     for p, step in paths.items():
+                        r0 = batches[p].step_seconds if p in batches else 0.0
+                        t0 = time.perf_counter()
                         times[p].append(time_steps(step, budget_s))
+                        if p in batches:
+                            in_rust[p][0] += time.perf_counter() - t0
+                            in_rust[p][1] += batches[p].step_seconds - r0
                 for p, ts in times.items():
                     per_batch = median(ts)
                     row = {
@@ -219,6 +235,9 @@ def measure_python_paths(num_envs: list[int], threads_list: list[int], budget_s:
                     }
                     if p == "core":
                         row["reset_rate"] = stats["resets"] / max(stats["env_steps"], 1)
+                    if p in in_rust and in_rust[p][1] > 0:
+                        wall, rust = in_rust[p]
+                        row["overhead_in_call"] = (wall - rust) / rust
                     rows.append(row)
     return rows, notes
 
