@@ -35,6 +35,14 @@ impl Default for Method {
     }
 }
 
+/// Accuracy settings of the adaptive method.
+#[derive(Clone, Copy, Debug)]
+struct Tolerance {
+    rtol: f64,
+    atol: f64,
+    h_max: f64,
+}
+
 /// Dense output of one accepted step on [t0, t0 + h].
 #[derive(Clone, Copy, Debug)]
 pub struct Dense<const N: usize> {
@@ -155,13 +163,18 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
-/// y = x + h Σ a_j k_j
+/// y = x + h Σ a_j k_j on the first `n` components (the rest have k_j = 0: y = x there).
 #[inline(always)]
-fn combine<const N: usize>(x: &[f64; N], h: f64, terms: &[(f64, &[f64; N])]) -> [f64; N] {
+fn combine<const N: usize>(
+    x: &[f64; N],
+    h: f64,
+    terms: &[(f64, &[f64; N])],
+    n: usize,
+) -> [f64; N] {
     let mut y = *x;
     for (a, k) in terms {
         if *a != 0.0 {
-            for i in 0..N {
+            for i in 0..n {
                 y[i] += h * a * k[i];
             }
         }
@@ -230,7 +243,10 @@ impl Integrator {
     /// end state; writes the step's dense output into `dense` (in place: it is 5 N numbers,
     /// and moving it through the return value was 4 % of a control step). Contract: the last
     /// evaluation of `f` in a successful step is at the returned end (t1, x1) (callers reuse
-    /// its by-products there).
+    /// its by-products there). `active`: the components from this index on have derivative
+    /// exactly 0 over the step ([`crate::hybrid::HybridSystem::active_len`]); the adaptive
+    /// method skips their arithmetic (N for none), with bit-identical results.
+    #[allow(clippy::too_many_arguments)]
     pub fn step<const N: usize>(
         &mut self,
         f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]) -> bool,
@@ -238,15 +254,18 @@ impl Integrator {
         x: &[f64; N],
         t_limit: f64,
         dense: &mut Dense<N>,
+        active: usize,
     ) -> Result<(f64, [f64; N]), StepError> {
         match self.method {
             Method::Rk4 { h } => self.step_rk4(f, t, x, h.min(t_limit - t), dense),
             Method::Dopri5 { rtol, atol, h_max } => {
-                self.step_dopri5(f, t, x, t_limit, rtol, atol, h_max, dense)
+                let tol = Tolerance { rtol, atol, h_max };
+                self.step_dopri5(f, t, x, t_limit, tol, dense, active.min(N))
             }
         }
     }
 
+    #[inline(always)]
     fn eval<const N: usize>(
         &mut self,
         f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]) -> bool,
@@ -270,9 +289,9 @@ impl Integrator {
         dense: &mut Dense<N>,
     ) -> Result<(f64, [f64; N]), StepError> {
         let k1 = self.eval(f, t, x)?;
-        let k2 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k1)]))?;
-        let k3 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k2)]))?;
-        let k4 = self.eval(f, t + h, &combine(x, h, &[(1.0, &k3)]))?;
+        let k2 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k1)], N))?;
+        let k3 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k2)], N))?;
+        let k4 = self.eval(f, t + h, &combine(x, h, &[(1.0, &k3)], N))?;
         let y = combine(
             x,
             h,
@@ -282,6 +301,7 @@ impl Integrator {
                 (1.0 / 3.0, &k3),
                 (1.0 / 6.0, &k4),
             ],
+            N,
         );
         if !finite(&y) {
             return Err(StepError::FlowFailed);
@@ -298,18 +318,17 @@ impl Integrator {
         Ok((t + h, y))
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn step_dopri5<const N: usize>(
         &mut self,
         f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]) -> bool,
         t: f64,
         x: &[f64; N],
         t_limit: f64,
-        rtol: f64,
-        atol: f64,
-        h_max: f64,
+        tol: Tolerance,
         dense: &mut Dense<N>,
+        n: usize,
     ) -> Result<(f64, [f64; N]), StepError> {
+        let Tolerance { rtol, atol, h_max } = tol;
         let h_min = 1e-14 * (1.0 + t.abs());
         let cached = self
             .fsal
@@ -330,17 +349,21 @@ impl Integrator {
             if last {
                 h = remaining;
             }
-            let k2 = self.eval(f, t + C2 * h, &combine(x, h, &[(A21, &k1)]))?;
-            let k3 = self.eval(f, t + C3 * h, &combine(x, h, &[(A31, &k1), (A32, &k2)]))?;
+            let k2 = self.eval(f, t + C2 * h, &combine(x, h, &[(A21, &k1)], n))?;
+            let k3 = self.eval(
+                f,
+                t + C3 * h,
+                &combine(x, h, &[(A31, &k1), (A32, &k2)], n),
+            )?;
             let k4 = self.eval(
                 f,
                 t + C4 * h,
-                &combine(x, h, &[(A41, &k1), (A42, &k2), (A43, &k3)]),
+                &combine(x, h, &[(A41, &k1), (A42, &k2), (A43, &k3)], n),
             )?;
             let k5 = self.eval(
                 f,
                 t + C5 * h,
-                &combine(x, h, &[(A51, &k1), (A52, &k2), (A53, &k3), (A54, &k4)]),
+                &combine(x, h, &[(A51, &k1), (A52, &k2), (A53, &k3), (A54, &k4)], n),
             )?;
             let k6 = self.eval(
                 f,
@@ -349,17 +372,20 @@ impl Integrator {
                     x,
                     h,
                     &[(A61, &k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)],
+                    n,
                 ),
             )?;
             let y = combine(
                 x,
                 h,
                 &[(A71, &k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)],
+                n,
             );
             let t1 = if last { t_limit } else { t + h };
             let k7 = self.eval(f, t1, &y)?;
+            // The inactive components add exactly 0 (their stages are 0); the mean stays over N.
             let mut err2 = 0.0;
-            for i in 0..N {
+            for i in 0..n {
                 let e = h
                     * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
                 let sc = atol + rtol * x[i].abs().max(y[i].abs());
@@ -386,10 +412,13 @@ impl Integrator {
             if err <= 1.0 {
                 self.h_next = (h * fac).min(h_max);
                 let c = &mut dense.c;
-                for i in 0..N {
+                c[0] = *x;
+                for row in &mut c[1..] {
+                    row[n..].fill(0.0);
+                }
+                for i in 0..n {
                     let ydiff = y[i] - x[i];
                     let bspl = h * k1[i] - ydiff;
-                    c[0][i] = x[i];
                     c[1][i] = ydiff;
                     c[2][i] = bspl;
                     c[3][i] = ydiff - h * k7[i] - bspl;
@@ -443,7 +472,7 @@ mod tests {
         let mut dense = Vec::new();
         while t < t_end {
             let mut d = Dense::default();
-            let (t1, x1) = integ.step(&mut oscillator, t, &x, t_end, &mut d).unwrap();
+            let (t1, x1) = integ.step(&mut oscillator, t, &x, t_end, &mut d, 2).unwrap();
             dense.push(d);
             t = t1;
             x = x1;

@@ -75,22 +75,31 @@ pub trait HybridSystem<const N: usize> {
 
     /// By-products of a flow evaluation that the guards may reuse at the same (t, x) (the
     /// walker's contact forces: its liftoff and slip guards are those forces).
-    type Aux: Copy;
+    type Aux: Copy + Default;
 
     /// f_k: writes ẋ = f(t, x) for mode `mode`. Returns `false` when the flow is undefined
     /// (singular contact system, non-finite values).
     fn flow(&self, mode: &Self::Mode, t: f64, x: &[f64; N], dx: &mut [f64; N]) -> bool {
-        self.flow_aux(mode, t, x, dx).0
+        self.flow_aux(mode, t, x, dx, &mut Self::Aux::default())
     }
 
-    /// [`HybridSystem::flow`] and its by-products (`None` if the flow failed or has none).
+    /// [`HybridSystem::flow`], writing its by-products into `aux` (valid only when it returns
+    /// `true`). In place: returned by value they were two 128-byte copies per evaluation.
     fn flow_aux(
         &self,
         mode: &Self::Mode,
         t: f64,
         x: &[f64; N],
         dx: &mut [f64; N],
-    ) -> (bool, Option<Self::Aux>);
+        aux: &mut Self::Aux,
+    ) -> bool;
+
+    /// Components x[i], i ≥ the returned index, have derivative exactly 0 in `mode` over a
+    /// whole step from (t, x) (unused coordinates of this mode: they stay put, and the
+    /// integrator need not carry them; the result is bit for bit the same). Default: none.
+    fn active_len(&self, _mode: &Self::Mode, _t: f64, _x: &[f64; N]) -> usize {
+        N
+    }
 
     /// The guards active in `mode`.
     fn guards(&self, mode: &Self::Mode) -> GuardSet<Self::Guard>;

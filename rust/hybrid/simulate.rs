@@ -60,6 +60,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     let mut g0 = [0.0; MAX_GUARDS];
     let mut g1 = [0.0; MAX_GUARDS];
     let mut dense = Dense::default();
+    let mut last_aux = S::Aux::default();
     let mut guards = sys.guards(&z.mode);
     sys.guard_values(&z.mode, &guards, z.t, &z.x, None, &mut g0[..guards.len()]);
     while z.t < t_end {
@@ -67,22 +68,27 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
         // The by-products of the latest flow evaluation and its time: a step's last evaluation
         // is at its end (t1, x1) (DOPRI5's FSAL stage, RK4's Hermite slope; the contract of
         // `Integrator::step`), where the guards are evaluated next. Debug builds check x too.
-        let mut last: Option<(f64, S::Aux)> = None;
+        let mut last_t = f64::NAN;
         let mut last_x = [0.0; N];
+        let active = sys.active_len(&mode, z.t, &z.x);
         let mut flow = |t: f64, x: &[f64; N], dx: &mut [f64; N]| {
-            let (ok, aux) = sys.flow_aux(&mode, t, x, dx);
-            last = aux.map(|a| (t, a));
+            let ok = sys.flow_aux(&mode, t, x, dx, &mut last_aux);
+            last_t = if ok { t } else { f64::NAN };
             if cfg!(debug_assertions) {
                 last_x = *x;
+                assert!(
+                    !ok || dx[active..].iter().all(|v| *v == 0.0),
+                    "a component past active_len moved"
+                );
             }
             ok
         };
-        let (t1, x1) = match integ.step(&mut flow, z.t, &z.x, t_end, &mut dense) {
+        let (t1, x1) = match integ.step(&mut flow, z.t, &z.x, t_end, &mut dense, active) {
             Ok(s) => s,
             Err(e) => return Stop::Numerical(e),
         };
         let n = guards.len();
-        let aux = last.as_ref().filter(|(t, _)| *t == t1).map(|l| &l.1);
+        let aux = (last_t == t1).then_some(&last_aux);
         debug_assert!(
             aux.is_none() || last_x == x1,
             "last stage not at the step's end"

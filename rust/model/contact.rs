@@ -63,7 +63,7 @@ impl Contact {
 
 /// Solution of a contact system: the first four coordinates' accelerations (or velocity
 /// jumps) and the ground forces (or impulses) (λ_t, λ_n) per foot in the slope frame.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct ContactSolution {
     pub qdd_f: Vector4<f64>,
     pub lambda: [Vector2<f64>; 2],

@@ -71,6 +71,17 @@ impl Decorator {
         }
     }
 
+    /// True when a decorator at rest at `theta3` stays there: θ̈3 = 0 exactly at every t while
+    /// θ̇3 = 0 (no motion commanded, a tracked target reached bit for bit, zero amplitudes).
+    /// The flow's θ3, θ̇3 and drive-work components then have zero derivative.
+    pub fn is_still(&self, theta3: f64) -> bool {
+        match self {
+            Decorator::Fourier { amp, n, .. } => amp[..*n].iter().all(|a| *a == 0.0),
+            Decorator::Track { target, .. } => *target == theta3,
+            Decorator::Accel { value } => *value == 0.0,
+        }
+    }
+
     /// The exact (θ3, θ̇3) of a prescribed time function, `None` for state-feedback sources.
     pub fn exact(&self, t: f64) -> Option<(f64, f64)> {
         match self {

@@ -91,7 +91,7 @@ fn kernel_cos(x: f64, y: f64) -> f64 {
 }
 
 /// sin θ_i and cos θ_i of the three angles θ1, θ2, θ3 of a state (indices 0, 1, 2).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Angles {
     pub s: [f64; 3],
     pub c: [f64; 3],

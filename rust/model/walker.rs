@@ -994,14 +994,15 @@ impl HybridSystem<NX> for Walker {
         t: f64,
         x: &[f64; NX],
         dx: &mut [f64; NX],
-    ) -> (bool, Option<(ContactSolution, Angles)>) {
+        aux: &mut (ContactSolution, Angles),
+    ) -> bool {
         let th3dd = self.theta3_dd(t, x);
         let ang = angles(x);
         let qd = qd_of(x);
         let Some((sol, q3)) =
             accelerations(&self.params, &self.ground, &ang, &qd, th3dd, mode.feet)
         else {
-            return (false, None);
+            return false;
         };
         for i in 0..4 {
             dx[i] = x[IX_QD + i];
@@ -1037,7 +1038,22 @@ impl HybridSystem<NX> for Walker {
             }
         }
         dx[IX_W_FRICTION] = friction;
-        (true, Some((sol, ang)))
+        *aux = (sol, ang);
+        true
+    }
+
+    /// The state's tail is θ3, θ̇3, then the ledger W_drive, |W_drive|, W_friction: without a
+    /// sliding foot the friction work does not change; with the decorator still (at rest and
+    /// commanded to stay) neither do θ3, θ̇3 nor the drive work (Q3 θ̇3 = 0). The compass walker
+    /// integrates 8 of 13 components.
+    fn active_len(&self, mode: &Mode, _t: f64, x: &[f64; NX]) -> usize {
+        if mode.feet.iter().any(|c| matches!(c, Contact::Slide(_))) {
+            NX
+        } else if x[IX_TH3D] == 0.0 && self.decorator.is_still(x[IX_TH3]) {
+            IX_TH3
+        } else {
+            IX_W_FRICTION
+        }
     }
 
     fn guards(&self, mode: &Mode) -> GuardSet<GuardId> {

@@ -305,6 +305,8 @@ pub struct Jumped {
 pub struct Tap<'a> {
     pub walker: &'a Walker,
     pub log: RefCell<Vec<Jumped>>,
+    /// Integrate all NX components (ignore the walker's `active_len`).
+    pub full_width: bool,
 }
 
 impl HybridSystem<NX> for Tap<'_> {
@@ -319,8 +321,17 @@ impl HybridSystem<NX> for Tap<'_> {
         t: f64,
         x: &[f64; NX],
         dx: &mut [f64; NX],
-    ) -> (bool, Option<(ContactSolution, Angles)>) {
-        self.walker.flow_aux(mode, t, x, dx)
+        aux: &mut (ContactSolution, Angles),
+    ) -> bool {
+        self.walker.flow_aux(mode, t, x, dx, aux)
+    }
+
+    fn active_len(&self, mode: &Mode, t: f64, x: &[f64; NX]) -> usize {
+        if self.full_width {
+            NX
+        } else {
+            self.walker.active_len(mode, t, x)
+        }
     }
 
     fn guards(&self, mode: &Mode) -> GuardSet<GuardId> {
@@ -379,6 +390,8 @@ pub struct TappedRun {
     pub settings: LoopSettings,
     pub log: Vec<Jumped>,
     pub failure: Option<Failure>,
+    /// See [`Tap::full_width`].
+    pub full_width: bool,
 }
 
 impl TappedRun {
@@ -391,6 +404,7 @@ impl TappedRun {
             settings: sim.settings,
             log: Vec::new(),
             failure: None,
+            full_width: false,
         }
     }
 
@@ -407,6 +421,7 @@ impl TappedRun {
         let tap = Tap {
             walker: &self.walker,
             log: RefCell::new(Vec::new()),
+            full_width: self.full_width,
         };
         let t_end = self.z.t + duration;
         let stop = advance(
