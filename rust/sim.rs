@@ -201,7 +201,11 @@ impl WalkerSim {
         // An input may have changed discontinuously (a new decorator target or acceleration,
         // an impulse): the contact state must be consistent before integrating, else a force
         // that jumped negative would never cross its liftoff guard.
-        if self.settled != Some((self.z, self.walker.decorator)) {
+        let settled = self
+            .settled
+            .as_ref()
+            .is_some_and(|(z, d)| *z == self.z && *d == self.walker.decorator);
+        if !settled {
             self.integrator.invalidate();
             self.settle_contacts();
             if self.status.is_some() {

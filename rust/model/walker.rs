@@ -200,21 +200,23 @@ const REST_SPEED: f64 = 1e-8;
 /// Above those residuals, below REST_SPEED: at the located reversal the foot may stick.
 const SLIP_REVERSAL_SPEED: f64 = 5e-9;
 
-/// Guards s_i of the walker. All falling (event when s goes from > 0 to ≤ 0).
+/// Guards s_i of the walker. All falling (event when s goes from > 0 to ≤ 0). The payload is
+/// the foot (0 = A, 1 = B) as a byte: a mode's guard set is then 24 bytes, not 136 (its copy
+/// was 4 % of a compass control step).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GuardId {
     /// s = h(foot) (armed) or h(foot) + sink_depth (not yet armed).
-    Touchdown(usize),
+    Touchdown(u8),
     /// s = λ_n.
-    Liftoff(usize),
+    Liftoff(u8),
     /// s = μ λ_n − |λ_t| of a sticking foot (Coulomb model).
-    SlipStart(usize),
+    SlipStart(u8),
     /// s = sign · v_t + [`SLIP_REVERSAL_SPEED`] of a sliding foot.
-    SlipStop(usize),
+    SlipStop(u8),
     /// Stick model: s = μ λ_n − |λ_t| (entering violation) ...
-    FrictionViolation(usize),
+    FrictionViolation(u8),
     /// ... and s = |λ_t| − μ λ_n (leaving it).
-    FrictionRestored(usize),
+    FrictionRestored(u8),
     /// Stepladder gait: s = s(B) − s(A).
     LegsCrossed,
     /// s = h(hip) − fall_height · l.
@@ -222,6 +224,19 @@ pub enum GuardId {
 }
 
 impl GuardId {
+    /// The foot a guard belongs to, if any.
+    pub fn foot(self) -> Option<usize> {
+        match self {
+            GuardId::Touchdown(k)
+            | GuardId::Liftoff(k)
+            | GuardId::SlipStart(k)
+            | GuardId::SlipStop(k)
+            | GuardId::FrictionViolation(k)
+            | GuardId::FrictionRestored(k) => Some(usize::from(k)),
+            GuardId::LegsCrossed | GuardId::Fall => None,
+        }
+    }
+
     /// The guard is a function of the contact forces (needs the contact system solved).
     pub fn needs_forces(self) -> bool {
         matches!(
@@ -482,8 +497,9 @@ impl Walker {
     ) -> f64 {
         let mu = self.params.mu;
         let heights = || self.heights_at(x, ang);
+        let k = id.foot().unwrap_or(0);
         match id {
-            GuardId::Touchdown(k) => {
+            GuardId::Touchdown(_) => {
                 let (h_a, h_b, _, _) = heights();
                 let h = if k == 0 { h_a } else { h_b };
                 if mode.armed[k] {
@@ -492,14 +508,14 @@ impl Walker {
                     h + self.opts.sink_depth
                 }
             }
-            GuardId::Liftoff(k) => sol.map_or(f64::NAN, |s| s.lambda[k][1]),
-            GuardId::SlipStart(k) | GuardId::FrictionViolation(k) => {
+            GuardId::Liftoff(_) => sol.map_or(f64::NAN, |s| s.lambda[k][1]),
+            GuardId::SlipStart(_) | GuardId::FrictionViolation(_) => {
                 sol.map_or(f64::NAN, |s| mu * s.lambda[k][1] - s.lambda[k][0].abs())
             }
-            GuardId::FrictionRestored(k) => {
+            GuardId::FrictionRestored(_) => {
                 sol.map_or(f64::NAN, |s| s.lambda[k][0].abs() - mu * s.lambda[k][1])
             }
-            GuardId::SlipStop(k) => {
+            GuardId::SlipStop(_) => {
                 let s = match mode.feet[k] {
                     Contact::Slide(s) => f64::from(s),
                     _ => 1.0,
@@ -576,12 +592,12 @@ impl Walker {
             // The foot whose guard fired tries its transition first and its current state
             // (at the boundary of consistency) last.
             let preferred = match trigger {
-                Some(GuardId::Liftoff(j)) if j == k => Some(Contact::Off),
-                Some(GuardId::SlipStart(j)) if j == k => list[..n]
+                Some(g @ GuardId::Liftoff(_)) if g.foot() == Some(k) => Some(Contact::Off),
+                Some(g @ GuardId::SlipStart(_)) if g.foot() == Some(k) => list[..n]
                     .iter()
                     .copied()
                     .find(|c| matches!(c, Contact::Slide(_))),
-                Some(GuardId::SlipStop(j)) if j == k => Some(Contact::Stick),
+                Some(g @ GuardId::SlipStop(_)) if g.foot() == Some(k) => Some(Contact::Stick),
                 _ => None,
             };
             if let Some(c) = preferred {
@@ -929,12 +945,13 @@ impl Walker {
         t: f64,
         x: &[f64; NX],
     ) -> Jump<NX, Mode, Event> {
-        let (kind, foot) = match guard {
-            GuardId::Liftoff(k) => (EventKind::Liftoff, k),
-            GuardId::SlipStart(k) => (EventKind::SlipStart, k),
-            GuardId::SlipStop(k) => (EventKind::SlipStop, k),
+        let kind = match guard {
+            GuardId::Liftoff(_) => EventKind::Liftoff,
+            GuardId::SlipStart(_) => EventKind::SlipStart,
+            GuardId::SlipStop(_) => EventKind::SlipStop,
             _ => unreachable!("not a contact transition"),
         };
+        let foot = guard.foot().expect("a foot's guard");
         let ke = self.kinetic(x);
         let mut event = Event::continuous(kind, t, Some(foot), mode.feet, mode.feet, ke);
         if let Some((sol, _)) = self.solve(mode.feet, t, x) {
@@ -1056,14 +1073,15 @@ impl HybridSystem<NX> for Walker {
         }
     }
 
+    #[inline]
     fn guards(&self, mode: &Mode) -> GuardSet<GuardId> {
         let mut g = GuardSet::default();
-        for k in 0..2 {
-            match mode.feet[k] {
+        for k in 0..2u8 {
+            match mode.feet[usize::from(k)] {
                 Contact::Off => g.push(GuardId::Touchdown(k)),
                 Contact::Stick => {
                     g.push(GuardId::Liftoff(k));
-                    match (self.opts.contact, mode.violating[k]) {
+                    match (self.opts.contact, mode.violating[usize::from(k)]) {
                         (ContactModel::Coulomb, _) => g.push(GuardId::SlipStart(k)),
                         (ContactModel::Stick, false) => g.push(GuardId::FrictionViolation(k)),
                         (ContactModel::Stick, true) => g.push(GuardId::FrictionRestored(k)),
@@ -1129,6 +1147,7 @@ impl HybridSystem<NX> for Walker {
         };
         match guard {
             GuardId::Touchdown(k) => {
+                let k = usize::from(k);
                 if self.opts.gait == Gait::Compass {
                     let (_, _, _, ds) = self.heights(x);
                     let ahead = if k == 1 { ds } else { -ds };
@@ -1154,6 +1173,7 @@ impl HybridSystem<NX> for Walker {
             }
             // Stick model, policy `flag`: count the cone's crossings, keep sticking.
             GuardId::FrictionViolation(k) | GuardId::FrictionRestored(k) => {
+                let k = usize::from(k);
                 let entering = matches!(guard, GuardId::FrictionViolation(_));
                 let mut m = *mode;
                 m.violating[k] = entering;

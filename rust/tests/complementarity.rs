@@ -168,7 +168,7 @@ struct Census {
 /// Re-checks one jump of the simulator against the brute force.
 fn check_jump(walker: &Walker, j: &Jumped, census: &mut Census) {
     let striking = match j.cause {
-        Cause::Guard(GuardId::Touchdown(k)) => Some(k),
+        Cause::Guard(g @ GuardId::Touchdown(_)) => g.foot(),
         Cause::HipImpulse => None,
         _ => return, // continuous transitions: no impulse
     };
