@@ -4,7 +4,7 @@
 use nalgebra::{Vector2, Vector5};
 
 use crate::hybrid::integrator::{Integrator, Method};
-use crate::hybrid::simulate::{advance, HybridState, LoopSettings, Stop};
+use crate::hybrid::simulate::{advance, GuardMemo, HybridState, LoopSettings, Stop};
 use crate::hybrid::HybridSystem;
 use crate::model::contact::Contact;
 use crate::model::decorator::Decorator;
@@ -80,6 +80,8 @@ pub struct WalkerSim {
     /// ζ and the decorator source as the last advance left them: an advance that starts from
     /// exactly there needs no contact settling (nothing changed discontinuously).
     settled: Option<(HybridState<NX, Mode>, Decorator)>,
+    /// The guard values there (valid while `settled` holds).
+    memo: GuardMemo,
 }
 
 impl WalkerSim {
@@ -99,6 +101,7 @@ impl WalkerSim {
             status: None,
             events: Vec::with_capacity(64),
             settled: None,
+            memo: GuardMemo::default(),
         };
         let q = Vector5::new(0.0, 0.0, 0.3, -0.3, 0.0);
         sim.set_state([Contact::Stick, Contact::Stick], &q, &Vector5::zeros(), 0.0);
@@ -206,6 +209,7 @@ impl WalkerSim {
             .as_ref()
             .is_some_and(|(z, d)| *z == self.z && *d == self.walker.decorator);
         if !settled {
+            self.memo.forget();
             self.integrator.invalidate();
             self.settle_contacts();
             if self.status.is_some() {
@@ -222,6 +226,7 @@ impl WalkerSim {
             t_end,
             &mut self.integrator,
             &self.settings,
+            &mut self.memo,
             |e: Event| {
                 book(ledger, &e);
                 let stop = stop_after(&e);
@@ -490,5 +495,70 @@ impl WalkerSim {
         self.walker
             .guard_values(&self.z.mode, &g, self.z.t, &self.z.x, None, &mut out);
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::params::Params;
+    use crate::model::walker::Gait;
+
+    /// The guard values a control step starts from, kept from the last one (`memo`), are the
+    /// values a fresh evaluation gives, bit for bit: the same runs with the memo forgotten
+    /// before every step end in the same states, modes and events.
+    #[test]
+    fn guard_memo_changes_no_bit() {
+        let compass = ModelOptions {
+            gait: Gait::Compass,
+            ..ModelOptions::default()
+        };
+        let mut goswami = WalkerSim::new(Params::goswami(), compass, Method::default());
+        // Near the passive gait's fixed point: it walks.
+        let q = Vector5::new(0.0, 0.0, -0.2187, 0.3234, 0.0);
+        let qd = Vector5::new(0.0, 0.0, 1.0918, 0.3772, 0.0);
+        goswami.set_state([Contact::Stick, Contact::Off], &q, &qd, 0.0);
+        let mut ladder = WalkerSim::new(
+            Params::stepladder().without_decorator(),
+            ModelOptions::default(),
+            Method::default(),
+        );
+        let q = Vector5::new(0.0, 0.0, 0.26, -0.26, 0.0);
+        ladder.set_state([Contact::Stick, Contact::Stick], &q, &Vector5::zeros(), 0.0);
+        for (sim, dt, push) in [(goswami, 0.02, 0.0), (ladder, 0.05, 2.0)] {
+            let (mut kept, mut fresh) = (sim.clone(), sim);
+            let mut reused = 0;
+            let mut events = 0;
+            let mut steps = 0;
+            for i in 0..250 {
+                steps += 1;
+                for (k, s) in [&mut kept, &mut fresh].into_iter().enumerate() {
+                    if k == 1 {
+                        s.memo.forget();
+                    } else if s.memo.is_valid() {
+                        reused += 1;
+                    }
+                    s.clear_events();
+                    if push > 0.0 && i % 10 == 0 {
+                        s.apply_hip_impulse(Vector2::new(push, 0.3));
+                    }
+                    s.advance(dt);
+                }
+                let bits = |s: &WalkerSim| s.z.x.map(f64::to_bits);
+                assert_eq!(bits(&kept), bits(&fresh), "step {i}");
+                assert_eq!(kept.z.t.to_bits(), fresh.z.t.to_bits());
+                assert!(kept.z.mode == fresh.z.mode && kept.status == fresh.status);
+                assert_eq!(kept.events, fresh.events, "step {i}");
+                events += kept.events.len();
+                if kept.status.is_some() {
+                    break;
+                }
+            }
+            // Reused on every step that follows a plain one (not an impulse, not the first).
+            assert!(
+                reused * 10 >= steps * 8 && events >= 5,
+                "reused {reused} of {steps}, events {events}"
+            );
+        }
     }
 }

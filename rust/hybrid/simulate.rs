@@ -46,6 +46,25 @@ impl Default for LoopSettings {
     }
 }
 
+/// The guard values at the state where an [`advance`] reached its end time, for the next call
+/// to start from: without it each call begins by evaluating every guard, a contact solve for
+/// the force guards (one flow's worth of work per control step). The caller keeps it only while
+/// neither that state nor the system changes (else [`GuardMemo::forget`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct GuardMemo {
+    values: [f64; MAX_GUARDS],
+    valid: bool,
+}
+
+impl GuardMemo {
+    pub fn forget(&mut self) {
+        self.valid = false;
+    }
+    pub fn is_valid(&self) -> bool {
+        self.valid
+    }
+}
+
 /// Advances ζ to `t_end` through any number of events. Every jump's record goes to
 /// `on_event`, which returns `true` to stop right after that jump ([`Stop::Requested`]).
 pub fn advance<const N: usize, S: HybridSystem<N>>(
@@ -54,6 +73,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     t_end: f64,
     integ: &mut Integrator,
     settings: &LoopSettings,
+    memo: &mut GuardMemo,
     mut on_event: impl FnMut(S::Record) -> bool,
 ) -> Stop {
     let mut events = 0usize;
@@ -62,7 +82,12 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     let mut dense = Dense::default();
     let mut last_aux = S::Aux::default();
     let mut guards = sys.guards(&z.mode);
-    sys.guard_values(&z.mode, &guards, z.t, &z.x, None, &mut g0[..guards.len()]);
+    if memo.valid {
+        g0 = memo.values;
+    } else {
+        sys.guard_values(&z.mode, &guards, z.t, &z.x, None, &mut g0[..guards.len()]);
+    }
+    memo.valid = false;
     while z.t < t_end {
         let mode = z.mode;
         // The by-products of the latest flow evaluation and its time: a step's last evaluation
@@ -183,5 +208,9 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
             Some((_, Jump::Ignore)) => unreachable!("ignored crossings are consumed by the search"),
         }
     }
+    *memo = GuardMemo {
+        values: g0,
+        valid: true,
+    };
     Stop::Reached
 }

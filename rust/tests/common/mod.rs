@@ -15,7 +15,7 @@ use std::cell::RefCell;
 
 use nalgebra::{Vector2, Vector5};
 use stepladder_env::hybrid::integrator::{Integrator, Method};
-use stepladder_env::hybrid::simulate::{advance, HybridState, LoopSettings, Stop};
+use stepladder_env::hybrid::simulate::{advance, GuardMemo, HybridState, LoopSettings, Stop};
 use stepladder_env::hybrid::{GuardSet, HybridSystem, Jump};
 use stepladder_env::model::contact::{Contact, ContactSolution};
 use stepladder_env::model::decorator::Decorator;
@@ -430,6 +430,7 @@ impl TappedRun {
             t_end,
             &mut self.integrator,
             &self.settings,
+            &mut GuardMemo::default(),
             |_| false,
         );
         self.log.extend(tap.log.into_inner());
