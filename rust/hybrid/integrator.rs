@@ -35,14 +35,6 @@ impl Default for Method {
     }
 }
 
-/// Accuracy settings of the adaptive method.
-#[derive(Clone, Copy, Debug)]
-struct Tolerance {
-    rtol: f64,
-    atol: f64,
-    h_max: f64,
-}
-
 /// Dense output of one accepted step on [t0, t0 + h].
 #[derive(Clone, Copy, Debug)]
 pub struct Dense<const N: usize> {
@@ -165,12 +157,7 @@ const D7: f64 = 69997945.0 / 29380423.0;
 
 /// y = x + h Σ a_j k_j on the first `n` components (the rest have k_j = 0: y = x there).
 #[inline(always)]
-fn combine<const N: usize>(
-    x: &[f64; N],
-    h: f64,
-    terms: &[(f64, &[f64; N])],
-    n: usize,
-) -> [f64; N] {
+fn combine<const N: usize>(x: &[f64; N], h: f64, terms: &[(f64, &[f64; N])], n: usize) -> [f64; N] {
     let mut y = *x;
     for (a, k) in terms {
         if *a != 0.0 {
@@ -259,8 +246,7 @@ impl Integrator {
         match self.method {
             Method::Rk4 { h } => self.step_rk4(f, t, x, h.min(t_limit - t), dense),
             Method::Dopri5 { rtol, atol, h_max } => {
-                let tol = Tolerance { rtol, atol, h_max };
-                self.step_dopri5(f, t, x, t_limit, tol, dense, active.min(N))
+                self.step_dopri5(f, t, x, t_limit, (rtol, atol, h_max), dense, active.min(N))
             }
         }
     }
@@ -318,17 +304,17 @@ impl Integrator {
         Ok((t + h, y))
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn step_dopri5<const N: usize>(
         &mut self,
         f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]) -> bool,
         t: f64,
         x: &[f64; N],
         t_limit: f64,
-        tol: Tolerance,
+        (rtol, atol, h_max): (f64, f64, f64),
         dense: &mut Dense<N>,
         n: usize,
     ) -> Result<(f64, [f64; N]), StepError> {
-        let Tolerance { rtol, atol, h_max } = tol;
         let h_min = 1e-14 * (1.0 + t.abs());
         let cached = self
             .fsal
@@ -350,11 +336,7 @@ impl Integrator {
                 h = remaining;
             }
             let k2 = self.eval(f, t + C2 * h, &combine(x, h, &[(A21, &k1)], n))?;
-            let k3 = self.eval(
-                f,
-                t + C3 * h,
-                &combine(x, h, &[(A31, &k1), (A32, &k2)], n),
-            )?;
+            let k3 = self.eval(f, t + C3 * h, &combine(x, h, &[(A31, &k1), (A32, &k2)], n))?;
             let k4 = self.eval(
                 f,
                 t + C4 * h,
@@ -472,7 +454,9 @@ mod tests {
         let mut dense = Vec::new();
         while t < t_end {
             let mut d = Dense::default();
-            let (t1, x1) = integ.step(&mut oscillator, t, &x, t_end, &mut d, 2).unwrap();
+            let (t1, x1) = integ
+                .step(&mut oscillator, t, &x, t_end, &mut d, 2)
+                .unwrap();
             dense.push(d);
             t = t1;
             x = x1;

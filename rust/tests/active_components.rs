@@ -29,7 +29,11 @@ fn same_bits(
     full.full_width = true;
     let mut narrow_steps = 0;
     for i in 0..steps {
-        if narrow.walker.active_len(&narrow.z.mode, narrow.z.t, &narrow.z.x) < NX {
+        if narrow
+            .walker
+            .active_len(&narrow.z.mode, narrow.z.t, &narrow.z.x)
+            < NX
+        {
             narrow_steps += 1;
         }
         for run in [&mut narrow, &mut full] {
@@ -61,7 +65,11 @@ fn skipping_zero_components_changes_no_bit() {
         assert_eq!(same_bits(&sim, 0.02, 200, &|_| None), 200);
 
         // Hip impulses on the stepladder: sticking (narrow) and sliding (all 13) phases.
-        let schedule = [Vector2::new(1.7, 0.0), Vector2::new(2.0, 0.5), Vector2::new(2.5, 0.0)];
+        let schedule = [
+            Vector2::new(1.7, 0.0),
+            Vector2::new(2.0, 0.5),
+            Vector2::new(2.5, 0.0),
+        ];
         let push = |i: usize| (i % 10 == 0).then(|| schedule[(i / 10) % schedule.len()]);
         let sim = sim_at(
             Params::stepladder().without_decorator(),
