@@ -67,8 +67,15 @@ fn main() {
     }
     let dt = t0.elapsed().as_secs_f64();
     let evals: u64 = b.envs.iter().map(|e| e.sim.integrator.evaluations).sum();
+    // A digest of the final states: an optimization meant to be bit-identical keeps it.
+    let digest = b.envs.iter().fold(0u64, |h, e| {
+        e.sim.z.x.iter().fold(h, |h, v| {
+            (h ^ v.to_bits()).wrapping_mul(0x0000_0100_0000_01B3)
+        })
+    });
     println!(
-        "{task}: {:.3} us per env-step, {:.3} events and {:.2} flow evaluations per env-step",
+        "{task}: {:.3} us per env-step, {:.3} events and {:.2} flow evaluations per env-step, \
+         state digest {digest:016x}",
         dt * 1e6 / (steps * n) as f64,
         events as f64 / (steps * n) as f64,
         evals as f64 / (steps * n) as f64

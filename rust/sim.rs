@@ -11,8 +11,8 @@ use crate::model::decorator::Decorator;
 use crate::model::dynamics::potential_energy;
 use crate::model::params::Params;
 use crate::model::walker::{
-    q_of, qd_of, Event, EventKind, Failure, Mode, ModelOptions, Walker, IX_QD, IX_TH3, IX_TH3D,
-    IX_W_DRIVE, IX_W_DRIVE_ABS, IX_W_FRICTION, NX,
+    q_of, qd_of, Event, EventKind, Failure, GuardId, Mode, ModelOptions, Walker, IX_QD, IX_TH3,
+    IX_TH3D, IX_W_DRIVE, IX_W_DRIVE_ABS, IX_W_FRICTION, NX,
 };
 use crate::snapshot::{Reader, SnapshotError, Writer};
 
@@ -81,7 +81,7 @@ pub struct WalkerSim {
     /// exactly there needs no contact settling (nothing changed discontinuously).
     settled: Option<(HybridState<NX, Mode>, Decorator)>,
     /// The guard values there (valid while `settled` holds).
-    memo: GuardMemo,
+    memo: GuardMemo<GuardId>,
 }
 
 impl WalkerSim {

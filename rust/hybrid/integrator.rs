@@ -159,14 +159,27 @@ const D7: f64 = 69997945.0 / 29380423.0;
 #[inline(always)]
 fn combine<const N: usize>(x: &[f64; N], h: f64, terms: &[(f64, &[f64; N])], n: usize) -> [f64; N] {
     let mut y = *x;
-    for (a, k) in terms {
-        if *a != 0.0 {
-            for i in 0..n {
-                y[i] += h * a * k[i];
-            }
-        }
-    }
+    combine_into(&mut y, x, h, terms, n);
     y
+}
+
+/// [`combine`] into a stage buffer `y` whose components from `n` on already equal x's (the
+/// DOPRI5 stages share one: no copy of x per stage).
+#[inline(always)]
+fn combine_into<const N: usize>(
+    y: &mut [f64; N],
+    x: &[f64; N],
+    h: f64,
+    terms: &[(f64, &[f64; N])],
+    n: usize,
+) {
+    for i in 0..n {
+        let mut v = x[i];
+        for (a, k) in terms {
+            v += h * a * k[i];
+        }
+        y[i] = v;
+    }
 }
 
 fn finite<const N: usize>(x: &[f64; N]) -> bool {
@@ -251,6 +264,8 @@ impl Integrator {
         }
     }
 
+    /// One flow evaluation; non-finite values are the caller's to catch (RK4 checks every
+    /// stage; DOPRI5 its error estimate, through which every stage used reaches the result).
     #[inline(always)]
     fn eval<const N: usize>(
         &mut self,
@@ -260,7 +275,7 @@ impl Integrator {
     ) -> Result<[f64; N], StepError> {
         self.evaluations += 1;
         let mut k = [0.0; N];
-        if !f(t, x, &mut k) || !finite(&k) {
+        if !f(t, x, &mut k) {
             return Err(StepError::FlowFailed);
         }
         Ok(k)
@@ -293,6 +308,9 @@ impl Integrator {
             return Err(StepError::FlowFailed);
         }
         let f1 = self.eval(f, t + h, &y)?;
+        if !finite(&f1) {
+            return Err(StepError::FlowFailed);
+        }
         let c = &mut dense.c;
         c[0] = *x;
         c[1] = y;
@@ -335,34 +353,22 @@ impl Integrator {
             if last {
                 h = remaining;
             }
-            let k2 = self.eval(f, t + C2 * h, &combine(x, h, &[(A21, &k1)], n))?;
-            let k3 = self.eval(f, t + C3 * h, &combine(x, h, &[(A31, &k1), (A32, &k2)], n))?;
-            let k4 = self.eval(
-                f,
-                t + C4 * h,
-                &combine(x, h, &[(A41, &k1), (A42, &k2), (A43, &k3)], n),
-            )?;
-            let k5 = self.eval(
-                f,
-                t + C5 * h,
-                &combine(x, h, &[(A51, &k1), (A52, &k2), (A53, &k3), (A54, &k4)], n),
-            )?;
-            let k6 = self.eval(
-                f,
-                t + h,
-                &combine(
-                    x,
-                    h,
-                    &[(A61, &k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)],
-                    n,
-                ),
-            )?;
-            let y = combine(
-                x,
-                h,
-                &[(A71, &k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)],
-                n,
-            );
+            let mut ys = *x;
+            combine_into(&mut ys, x, h, &[(A21, &k1)], n);
+            let k2 = self.eval(f, t + C2 * h, &ys)?;
+            combine_into(&mut ys, x, h, &[(A31, &k1), (A32, &k2)], n);
+            let k3 = self.eval(f, t + C3 * h, &ys)?;
+            combine_into(&mut ys, x, h, &[(A41, &k1), (A42, &k2), (A43, &k3)], n);
+            let k4 = self.eval(f, t + C4 * h, &ys)?;
+            let terms = [(A51, &k1), (A52, &k2), (A53, &k3), (A54, &k4)];
+            combine_into(&mut ys, x, h, &terms, n);
+            let k5 = self.eval(f, t + C5 * h, &ys)?;
+            let terms = [(A61, &k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)];
+            combine_into(&mut ys, x, h, &terms, n);
+            let k6 = self.eval(f, t + h, &ys)?;
+            let terms = [(A71, &k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)];
+            combine_into(&mut ys, x, h, &terms, n);
+            let y = ys;
             let t1 = if last { t_limit } else { t + h };
             let k7 = self.eval(f, t1, &y)?;
             // The inactive components add exactly 0 (their stages are 0); the mean stays over N.
@@ -374,6 +380,8 @@ impl Integrator {
                 err2 += (e / sc) * (e / sc);
             }
             let err = (err2 / N as f64).sqrt();
+            // The one finiteness check of the step: a non-finite stage reaches err (every stage
+            // but k2 has a nonzero error weight; k2 enters stages 3–6).
             if !err.is_finite() {
                 return Err(StepError::FlowFailed);
             }

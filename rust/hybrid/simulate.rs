@@ -3,7 +3,7 @@
 
 use super::integrator::{Dense, Integrator, StepError};
 use super::root::illinois;
-use super::{HybridSystem, Jump, MAX_GUARDS};
+use super::{GuardSet, HybridSystem, Jump, MAX_GUARDS};
 
 /// Hybrid state ζ = (x, x_d) with its time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,17 +46,28 @@ impl Default for LoopSettings {
     }
 }
 
-/// The guard values at the state where an [`advance`] reached its end time, for the next call
-/// to start from: without it each call begins by evaluating every guard, a contact solve for
-/// the force guards (one flow's worth of work per control step). The caller keeps it only while
-/// neither that state nor the system changes (else [`GuardMemo::forget`]).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct GuardMemo {
+/// The guard set and values at the state where an [`advance`] reached its end time, for the
+/// next call to start from: without it each call begins by evaluating every guard, a contact
+/// solve for the force guards (one flow's worth of work per control step). The caller keeps it
+/// only while neither that state nor the system changes (else [`GuardMemo::forget`]).
+#[derive(Clone, Copy, Debug)]
+pub struct GuardMemo<G: Copy> {
+    guards: GuardSet<G>,
     values: [f64; MAX_GUARDS],
     valid: bool,
 }
 
-impl GuardMemo {
+impl<G: Copy> Default for GuardMemo<G> {
+    fn default() -> Self {
+        Self {
+            guards: GuardSet::default(),
+            values: [0.0; MAX_GUARDS],
+            valid: false,
+        }
+    }
+}
+
+impl<G: Copy> GuardMemo<G> {
     pub fn forget(&mut self) {
         self.valid = false;
     }
@@ -73,7 +84,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     t_end: f64,
     integ: &mut Integrator,
     settings: &LoopSettings,
-    memo: &mut GuardMemo,
+    memo: &mut GuardMemo<S::Guard>,
     mut on_event: impl FnMut(S::Record) -> bool,
 ) -> Stop {
     let mut events = 0usize;
@@ -81,10 +92,12 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     let mut g1 = [0.0; MAX_GUARDS];
     let mut dense = Dense::default();
     let mut last_aux = S::Aux::default();
-    let mut guards = sys.guards(&z.mode);
+    let mut guards;
     if memo.valid {
+        guards = memo.guards;
         g0 = memo.values;
     } else {
+        guards = sys.guards(&z.mode);
         sys.guard_values(&z.mode, &guards, z.t, &z.x, None, &mut g0[..guards.len()]);
     }
     memo.valid = false;
@@ -209,6 +222,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
         }
     }
     *memo = GuardMemo {
+        guards,
         values: g0,
         valid: true,
     };

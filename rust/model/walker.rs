@@ -1073,7 +1073,6 @@ impl HybridSystem<NX> for Walker {
         }
     }
 
-    #[inline]
     fn guards(&self, mode: &Mode) -> GuardSet<GuardId> {
         let mut g = GuardSet::default();
         for k in 0..2u8 {
@@ -1203,8 +1202,9 @@ impl HybridSystem<NX> for Walker {
             [Contact::Stick, Contact::Off] | [Contact::Off, Contact::Stick]
         );
         let flow_kept = single_stick
-            && (0..NX)
-                .filter(|i| ![0, 1, IX_QD, IX_QD + 1].contains(i))
+            && [2, 3, IX_QD + 2, IX_QD + 3]
+                .into_iter()
+                .chain(IX_TH3..NX)
                 .all(|i| x[i] == before[i]);
         // Arm the touchdown guard of a foot that is off and has risen above arm_height (the
         // heights are needed only while some foot waits to be armed).
