@@ -259,7 +259,16 @@ impl Integrator {
         match self.method {
             Method::Rk4 { h } => self.step_rk4(f, t, x, h.min(t_limit - t), dense),
             Method::Dopri5 { rtol, atol, h_max } => {
-                self.step_dopri5(f, t, x, t_limit, (rtol, atol, h_max), dense, active.min(N))
+                // The active width rounded up to a multiple of 4 (the extra components have zero
+                // derivative as well, so the result is the same) and fixed at compile time: the
+                // stage loops then unroll and vectorize (dynamic widths ran scalar).
+                let tol = (rtol, atol, h_max);
+                match active.min(N) {
+                    0..=4 => self.step_dopri5::<N, 4>(f, t, x, t_limit, tol, dense),
+                    5..=8 => self.step_dopri5::<N, 8>(f, t, x, t_limit, tol, dense),
+                    9..=12 => self.step_dopri5::<N, 12>(f, t, x, t_limit, tol, dense),
+                    _ => self.step_dopri5::<N, N>(f, t, x, t_limit, tol, dense),
+                }
             }
         }
     }
@@ -323,7 +332,7 @@ impl Integrator {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn step_dopri5<const N: usize>(
+    fn step_dopri5<const N: usize, const A: usize>(
         &mut self,
         f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]) -> bool,
         t: f64,
@@ -331,8 +340,8 @@ impl Integrator {
         t_limit: f64,
         (rtol, atol, h_max): (f64, f64, f64),
         dense: &mut Dense<N>,
-        n: usize,
     ) -> Result<(f64, [f64; N]), StepError> {
+        let n = const { if A < N { A } else { N } };
         let h_min = 1e-14 * (1.0 + t.abs());
         let cached = self
             .fsal
