@@ -107,12 +107,14 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
         // is at its end (t1, x1) (DOPRI5's FSAL stage, RK4's Hermite slope; the contract of
         // `Integrator::step`), where the guards are evaluated next. Debug builds check x too.
         let mut last_t = f64::NAN;
+        #[cfg(debug_assertions)]
         let mut last_x = [0.0; N];
         let active = sys.active_len(&mode, z.t, &z.x);
         let mut flow = |t: f64, x: &[f64; N], dx: &mut [f64; N]| {
             let ok = sys.flow_aux(&mode, t, x, dx, &mut last_aux);
             last_t = if ok { t } else { f64::NAN };
-            if cfg!(debug_assertions) {
+            #[cfg(debug_assertions)]
+            {
                 last_x = *x;
                 assert!(
                     !ok || dx[active..].iter().all(|v| *v == 0.0),
@@ -127,7 +129,8 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
         };
         let n = guards.len();
         let aux = (last_t == t1).then_some(&last_aux);
-        debug_assert!(
+        #[cfg(debug_assertions)]
+        assert!(
             aux.is_none() || last_x == x1,
             "last stage not at the step's end"
         );
