@@ -10,14 +10,12 @@
 //! `--measurement-time` on the command line; flat sampling keeps the 4096-env cases (tens of
 //! ms per iteration) within that budget instead of criterion's linear ramp.
 
+mod rk4_floor;
+
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode, Throughput};
-use nalgebra::Vector5;
 use stepladder_env::batch::TaskBatch;
 use stepladder_env::hybrid::integrator::Method;
-use stepladder_env::model::contact::{accelerations, Contact};
-use stepladder_env::model::dynamics::Ground;
 use stepladder_env::model::params::Params;
-use stepladder_env::model::trig::Angles;
 use stepladder_env::model::walker::{Gait, ModelOptions};
 use stepladder_env::task::{Actuation, Init, StepOut, TaskConfig, OBS_DIM};
 
@@ -153,36 +151,13 @@ fn bench_throughput(c: &mut Criterion) {
 
 /// Hand-written RK4 over the same single-support equations, no events, no bookkeeping.
 fn bench_rk4_floor(c: &mut Criterion) {
-    let p = Params::goswami();
-    let gr = Ground::new(p.slope);
-    let feet = [Contact::Stick, Contact::Off];
-    let f = |x: &[f64; 4]| -> [f64; 4] {
-        let ang = Angles::new(x[0], x[1], 0.0);
-        let qd = Vector5::new(0.0, 0.0, x[2], x[3], 0.0);
-        let (s, _) = accelerations(&p, &gr, &ang, &qd, 0.0, feet).unwrap();
-        [x[2], x[3], s.qdd_f[2], s.qdd_f[3]]
-    };
+    let floor = rk4_floor::Rk4Floor::goswami();
     let mut group = c.benchmark_group("rk4_floor_1env");
     group.throughput(Throughput::Elements(1));
     group.bench_function("rk4_h0.01_control_step", |bench| {
-        let mut x = [-0.2187, 0.3234, 1.0918, 0.3772];
+        let mut x = rk4_floor::START;
         bench.iter(|| {
-            let h = 0.01;
-            for _ in 0..2 {
-                let k1 = f(&x);
-                let y2: [f64; 4] = std::array::from_fn(|i| x[i] + 0.5 * h * k1[i]);
-                let k2 = f(&y2);
-                let y3: [f64; 4] = std::array::from_fn(|i| x[i] + 0.5 * h * k2[i]);
-                let k3 = f(&y3);
-                let y4: [f64; 4] = std::array::from_fn(|i| x[i] + h * k3[i]);
-                let k4 = f(&y4);
-                x = std::array::from_fn(|i| {
-                    x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-                });
-            }
-            if x[0] > 0.3 {
-                x = [-0.2187, 0.3234, 1.0918, 0.3772];
-            }
+            floor.control_step(&mut x);
             std::hint::black_box(&x);
         })
     });
