@@ -1,7 +1,7 @@
 //! Steps the benchmark's compass task (1024 envs, control_dt 0.02 s, 1 thread) a fixed number
 //! of times: a stable workload for `perf stat` / `perf record` while tuning the hot loop.
-//! `cargo run --release --example profile_step -- [steps] [task] [threads] [rtol]`, task:
-//! compass | impulse | decorator.
+//! `cargo run --release --example profile_step -- [steps] [task] [threads] [rtol] [envs]`,
+//! task: compass | impulse | decorator; envs default 1024.
 use stepladder_env::batch::TaskBatch;
 use stepladder_env::hybrid::integrator::Method;
 use stepladder_env::model::params::Params;
@@ -48,7 +48,7 @@ fn main() {
         },
         ..cfg
     };
-    let n = 1024;
+    let n: usize = args.get(5).and_then(|s| s.parse().ok()).unwrap_or(1024);
     let mut b = TaskBatch::new(cfg, n, 0, Some(threads)).expect("valid config");
     let act_dim = cfg.act_dim();
     let mut actions = vec![0.0; n * act_dim];
