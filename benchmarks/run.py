@@ -167,14 +167,17 @@ def wp_table(rows: list[dict]) -> str:
                       "ns / control step", "IQR / median", "meets 1e-6 / 1e-7 s"], body))
 
 
-def training_table(r: dict) -> str:
-    return ("Training: SB3 PPO (MlpPolicy, n_steps 256) on CompassGait-v0 via StepladderVecEnv"
-            "\n\n" + _table(
-                ["num_envs", "env-steps", "wall [s]", "env-steps/s", "env time [s]",
-                 "env share of wall", "torch threads"],
-                [[str(r["num_envs"]), str(r["env_steps"]), _fmt(r["wall_s"]),
-                  _fmt(r["env_steps_per_s"]), _fmt(r["env_time_s"]), _fmt(r["env_share"]),
-                  str(r["torch_threads"])]]))
+def training_table(runs: list[dict]) -> str:
+    body = [[r["env_id"], r["options"] or "–", str(r["num_envs"]), str(r["env_steps"]),
+             _fmt(r["wall_s"]), _fmt(r["env_steps_per_s"]), _fmt(r["env_time_s"]),
+             _fmt(r["env_share"]), f'{r["torch_threads"]} / {r["env_threads"]}']
+            for r in runs]
+    return ("Training: SB3 PPO with the default training config (`training/configs/"
+            "default.toml`: PPO hyperparameters, VecNormalize, threads), built as "
+            "`training.train` builds it; first row its env (the target: env share ≤ 0.05), "
+            "second row the same on CompassGait-v0\n\n"
+            + _table(["env", "options", "num_envs", "env-steps", "wall [s]", "env-steps/s",
+                      "env time [s]", "env share of wall", "torch / env threads"], body))
 
 
 def plot(rows: list[dict], wp_rows: list[dict], out: Path, num_envs: list[int]) -> list[Path]:
@@ -298,7 +301,9 @@ def main(argv: list[str] | None = None) -> None:
     control_dt = 0.05  # [s] the task default (TaskBatch.default_config()["control_dt"])
     wp_rows = work_precision.measure(control_dt, 3 if args.quick else 15)
     lap("work-precision")
-    train = training.measure(1)  # one PPO iteration: 16 × 256 env-steps and 10 epochs
+    # PPO iterations of the default config (16 envs × 128 steps, 10 epochs each).
+    iters = 2 if args.quick else 8
+    train = [training.measure(iters), training.measure(iters, "CompassGait-v0")]
     lap("PPO training")
 
     ref = next(r for r in rows if r["path"] == "scipy_reference")
@@ -325,7 +330,7 @@ def main(argv: list[str] | None = None) -> None:
     sections.append("## 3. Scaling and memory\n\n" + scaling_table(rows, num_envs) + "\n\n"
                     + memory_table(rows))
     sections.append("## 4. Training\n\n" + training_table(train))
-    rows += wp_rows + [train]
+    rows += wp_rows + train
     write_csv(rows, args.out / "results.csv")
     plots = plot(rows, wp_rows, args.out, num_envs)
     notes.append(f"total time {time.perf_counter() - t_start:.0f} s")

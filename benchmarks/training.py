@@ -1,47 +1,45 @@
-"""Section 4: a short SB3 PPO run, its env-steps/s and the share of wall time in the env.
+"""Section 4: short SB3 PPO runs, their env-steps/s and the share of wall time in the env.
 
-PPO (MlpPolicy, n_steps 256, 16 envs) on ``CompassGait-v0`` through the package's
-``StepladderVecEnv``. The env's time is its ``step_wait`` and ``reset`` (wrapped with a
-timer on the instance); everything else (policy forward passes, buffer, gradient updates) is
-the learner's.
+The default training config (``training/configs/default.toml``: its env, options, PPO
+hyperparameters, VecNormalize and torch threads), built by ``training.train``'s own
+``make_training_env`` and ``build_ppo``, so the env time is what the main job's runs report:
+the raw VecEnv's ``reset``/``step_async``/``step_wait`` (the Rust batch and the per-env info
+dicts); everything else (policy forward passes, VecMonitor, VecNormalize, buffer, gradient
+updates) is the learner's. A second row runs the same config on ``CompassGait-v0`` (a
+lighter env: one 0.05 s swing per step) for comparison.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Any
 
 
-def measure(iterations: int, num_envs: int = 16, n_steps: int = 256,
-            env_id: str = "CompassGait-v0") -> dict[str, Any]:
+def measure(iterations: int, env_id: str | None = None,
+            options: dict[str, Any] | None = None) -> dict[str, Any]:
+    """`iterations` PPO rollouts + updates of the default config (its env unless `env_id`)."""
     import torch
-    from stable_baselines3 import PPO
 
-    from stepladder_env.sb3 import StepladderVecEnv
+    from training.config import DEFAULT_CONFIG, load
+    from training.train import build_ppo, make_training_env
 
-    env = StepladderVecEnv(env_id, num_envs=num_envs, seed=0)
-    env_time = [0.0]
-
-    def timed(fn):
-        def wrapper(*args, **kwargs):
-            t0 = time.perf_counter()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                env_time[0] += time.perf_counter() - t0
-        return wrapper
-
-    env.step_wait = timed(env.step_wait)  # type: ignore[method-assign]
-    env.reset = timed(env.reset)  # type: ignore[method-assign]
-    model = PPO("MlpPolicy", env, n_steps=n_steps, seed=0, device="cpu", verbose=0)
-    total = iterations * n_steps * num_envs
+    cfg = load(DEFAULT_CONFIG)
+    if env_id is not None:
+        cfg.env = dataclasses.replace(cfg.env, id=env_id, options=dict(options or {}))
+    torch.set_num_threads(cfg.run.torch_threads)
+    venv, timer = make_training_env(cfg)
+    model = build_ppo(cfg, venv)
+    total = iterations * cfg.ppo.n_steps * cfg.run.num_envs
     t0 = time.perf_counter()
     model.learn(total_timesteps=total)
     wall = time.perf_counter() - t0
-    env.close()
+    venv.close()
     return {
-        "section": "training", "env_id": env_id, "num_envs": num_envs, "n_steps": n_steps,
-        "iterations": iterations, "env_steps": total, "wall_s": wall,
-        "env_steps_per_s": total / wall, "env_time_s": env_time[0],
-        "env_share": env_time[0] / wall, "torch_threads": torch.get_num_threads(),
+        "section": "training", "env_id": cfg.env.id,
+        "options": " ".join(f"{k}={v}" for k, v in cfg.env.options.items()),
+        "num_envs": cfg.run.num_envs, "n_steps": cfg.ppo.n_steps, "iterations": iterations,
+        "env_steps": total, "wall_s": wall, "env_steps_per_s": total / wall,
+        "env_time_s": timer.elapsed, "env_share": timer.elapsed / wall,
+        "torch_threads": torch.get_num_threads(), "env_threads": cfg.run.env_threads,
     }

@@ -67,7 +67,9 @@ fn main() {
     };
     let (task_min, task_med) = stats(&mut task_ns);
     let (floor_min, floor_med) = stats(&mut floor_ns);
-    println!("{rounds} interleaved rounds of {steps} control steps × {n} envs, 1 thread, rtol {rtol:e}");
+    println!(
+        "{rounds} interleaved rounds of {steps} control steps × {n} envs, 1 thread, rtol {rtol:e}"
+    );
     println!();
     println!("| | min ns/env-step | median ns/env-step |");
     println!("|---|---|---|");

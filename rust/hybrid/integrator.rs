@@ -341,7 +341,13 @@ impl Integrator {
         (rtol, atol, h_max): (f64, f64, f64),
         dense: &mut Dense<N>,
     ) -> Result<(f64, [f64; N]), StepError> {
-        let n = const { if A < N { A } else { N } };
+        let n = const {
+            if A < N {
+                A
+            } else {
+                N
+            }
+        };
         let h_min = 1e-14 * (1.0 + t.abs());
         let cached = self
             .fsal

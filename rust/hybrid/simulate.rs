@@ -2,7 +2,7 @@
 //! crossing on the step's interpolant, apply Φ_i, continue until the requested time.
 
 use super::integrator::{Dense, Integrator, StepError};
-use super::root::illinois;
+use super::root::find_crossing;
 use super::{GuardSet, HybridSystem, Jump, MAX_GUARDS};
 
 /// Hybrid state ζ = (x, x_d) with its time.
@@ -149,7 +149,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
                 if lo_vals[i] > 0.0 && g1[i] <= 0.0 {
                     let id = guards.get(i);
                     let mut s = |t: f64| sys.guard_value(&z.mode, id, t, &dense.eval(t));
-                    let tc = illinois(&mut s, t_lo, lo_vals[i], t1, g1[i], settings.t_tol);
+                    let tc = find_crossing(&mut s, t_lo, lo_vals[i], t1, g1[i], settings.t_tol);
                     if best.is_none_or(|(tb, _)| tc < tb) {
                         best = Some((tc, i));
                     }

@@ -571,8 +571,11 @@ fn the_decorator_rocks_the_stepladder_into_a_clean_liftoff() {
         let (q, qd) = (q_x(&lift.x_after), qd_x(&lift.x_after));
         let (_, n) = slope_frame(&p);
         let a_n = n.dot(&mechanism(&p, &q, &qd, &qdd).foot[1].a);
+        // ≥ 0 up to rounding: at the located liftoff λ_n is 0 to ~1e-16 N, and so is the
+        // released foot's acceleration (−3.6e-15 m/s² in one case): 1e-12 g is that noise,
+        // not a foot driven into the ground.
         assert!(
-            a_n >= 0.0,
+            a_n >= -1e-12 * p.g,
             "{name}: released foot accelerates into the ground: {a_n}"
         );
         assert!(foot_height(&p, &q, 1).abs() < 1e-9);
