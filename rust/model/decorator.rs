@@ -53,7 +53,6 @@ impl Decorator {
     }
 
     /// θ̈3 at time t in decorator state (θ3, θ̇3).
-    #[inline]
     pub fn acceleration(&self, t: f64, theta3: f64, theta3_d: f64) -> f64 {
         match self {
             Decorator::Fourier {

@@ -362,9 +362,14 @@ impl Walker {
         1e-9 * self.params.g
     }
 
-    /// θ̈3 of the decorator source at (t, x).
+    /// θ̈3 of the decorator source at (t, x). The commanded acceleration (the decorator at
+    /// rest of the 4-DOF walkers) is read inline; the other sources are evaluated.
+    #[inline]
     pub fn theta3_dd(&self, t: f64, x: &[f64; NX]) -> f64 {
-        self.decorator.acceleration(t, x[IX_TH3], x[IX_TH3D])
+        match self.decorator {
+            Decorator::Accel { value } => value,
+            d => d.acceleration(t, x[IX_TH3], x[IX_TH3D]),
+        }
     }
 
     /// The contact system solved at (t, x) for contact states `feet`: (solution, Q3).
@@ -1108,18 +1113,18 @@ impl HybridSystem<NX> for Walker {
         aux: Option<&(ContactSolution, Angles)>,
         out: &mut [f64],
     ) {
-        let needs_forces = (0..guards.len()).any(|i| guards.get(i).needs_forces());
-        let (sol, ang) = match aux {
-            Some((s, a)) => (Some(*s), *a),
-            None => {
-                let ang = angles(x);
-                let sol = if needs_forces {
-                    self.solve_at(mode.feet, t, x, &ang).map(|s| s.0)
-                } else {
-                    None
-                };
-                (sol, ang)
+        if let Some((sol, ang)) = aux {
+            for i in 0..guards.len() {
+                out[i] = self.guard_at(mode, guards.get(i), x, ang, Some(sol));
             }
+            return;
+        }
+        let needs_forces = (0..guards.len()).any(|i| guards.get(i).needs_forces());
+        let ang = angles(x);
+        let sol = if needs_forces {
+            self.solve_at(mode.feet, t, x, &ang).map(|s| s.0)
+        } else {
+            None
         };
         for i in 0..guards.len() {
             out[i] = self.guard_at(mode, guards.get(i), x, &ang, sol.as_ref());
