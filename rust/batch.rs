@@ -164,8 +164,8 @@ impl TaskBatch {
         let envs = &mut self.envs;
         let chunk = |(((envs, acts), obs), outs): Chunk<'_>| {
             for (k, env) in envs.iter_mut().enumerate() {
-                outs[k] = env.step(cfg, &acts[k * act_dim..(k + 1) * act_dim]);
-                env.observe(&mut obs[k * OBS_DIM..(k + 1) * OBS_DIM]);
+                let act = &acts[k * act_dim..(k + 1) * act_dim];
+                outs[k] = env.step_observe(cfg, act, &mut obs[k * OBS_DIM..(k + 1) * OBS_DIM]);
             }
         };
         if sequential(&self.pool, envs.len()) {

@@ -7,6 +7,7 @@ use crate::hybrid::integrator::Method;
 use crate::model::contact::Contact;
 use crate::model::decorator::Decorator;
 use crate::model::params::Params;
+use crate::model::trig::Angles;
 use crate::model::walker::{EventKind, Gait, ModelOptions};
 use crate::poincare::compass_fixed_point;
 use crate::rng::Rng;
@@ -439,14 +440,18 @@ impl TaskEnv {
 
     /// The observation (f32 only here, at the boundary).
     pub fn observe(&self, out: &mut [f32]) {
+        self.observe_at(&crate::model::walker::angles(&self.sim.z.x), out);
+    }
+
+    /// [`TaskEnv::observe`] with the current state's trigonometry at hand.
+    fn observe_at(&self, ang: &Angles, out: &mut [f32]) {
         let q = self.sim.q();
         let qd = self.sim.qd();
         let x = &self.sim.z.x;
-        let ang = crate::model::walker::angles(x);
         // v_hip = v_A + l θ̇1 u'(θ1)
         let v_hip = Vector2::new(x[4], x[5]) + self.sim.walker.params.l() * x[6] * ang.u_prime(0);
         let gr = &self.sim.walker.ground;
-        let (h_a, h_b, _, _) = self.sim.walker.heights_at(x, &ang);
+        let (h_a, h_b, _, _) = self.sim.walker.heights_at(x, ang);
         let feet = self.sim.z.mode.feet;
         let slide = |c: Contact| match c {
             Contact::Slide(s) => f64::from(s),
@@ -475,6 +480,18 @@ impl TaskEnv {
 
     /// One control step: apply the (clipped) action, advance by control_dt, score it.
     pub fn step(&mut self, cfg: &TaskConfig, action: &[f64]) -> StepOut {
+        self.step_scored(cfg, action).0
+    }
+
+    /// [`TaskEnv::step`], then the observation after it into `obs` (the batch's call: one
+    /// trigonometry of the new state serves the score and the observation).
+    pub fn step_observe(&mut self, cfg: &TaskConfig, action: &[f64], obs: &mut [f32]) -> StepOut {
+        let (out, ang) = self.step_scored(cfg, action);
+        self.observe_at(&ang, obs);
+        out
+    }
+
+    fn step_scored(&mut self, cfg: &TaskConfig, action: &[f64]) -> (StepOut, Angles) {
         self.sim.clear_events();
         let clip = |v: f64| if v.is_nan() { 0.0 } else { v.clamp(-1.0, 1.0) };
         match cfg.actuation {
@@ -506,7 +523,8 @@ impl TaskEnv {
                 }
             }
         }
-        let hip = self.sim.hip().0;
+        let ang = crate::model::walker::angles(&self.sim.z.x);
+        let hip = self.sim.hip_at(ang.s[0], ang.c[0]);
         let s = self.sim.walker.ground.along(&hip);
         let e = self.energy_counter();
         let progress = s - self.s_prev;
@@ -522,7 +540,7 @@ impl TaskEnv {
         let reward_fall = if failed { -w.fall } else { 0.0 };
         let reward_alive = if failed { 0.0 } else { w.alive };
         let distance = s - self.s0;
-        StepOut {
+        let out = StepOut {
             reward: reward_progress + reward_energy + reward_fall + reward_alive,
             terminated: failed,
             progress,
@@ -546,7 +564,8 @@ impl TaskEnv {
             qd: self.sim.qd().into(),
             feet: self.sim.z.mode.feet.map(Contact::code),
             support: support_code(self.sim.z.mode.feet),
-        }
+        };
+        (out, ang)
     }
 }
 
