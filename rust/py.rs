@@ -35,6 +35,11 @@ fn f64_array(
     name: &str,
     shape: &[Option<usize>],
 ) -> PyResult<(Vec<f64>, Vec<usize>)> {
+    // Fast path, the common case of a step's actions: a C-contiguous float64 or float32 numpy
+    // array of the right shape is read directly (the numpy calls below cost ~10 µs a step).
+    if let Some(data) = contiguous_float(obj, shape) {
+        return finite_or_error(data.0, data.1, name);
+    }
     let py = obj.py();
     let np = py.import("numpy")?;
     let arr = np
@@ -73,6 +78,52 @@ fn f64_array(
         .as_slice()
         .map_err(|_| value_error(format!("`{name}`: array is not contiguous")))?
         .to_vec();
+    finite_or_error(data, dims, name)
+}
+
+/// The data of a C-contiguous float64/float32 array whose shape matches `shape` (else None:
+/// the general path converts or reports it).
+fn contiguous_float(
+    obj: &Bound<'_, PyAny>,
+    shape: &[Option<usize>],
+) -> Option<(Vec<f64>, Vec<usize>)> {
+    let fits = |dims: &[usize]| {
+        dims.len() == shape.len()
+            && dims
+                .iter()
+                .zip(shape)
+                .all(|(d, s)| s.is_none_or(|s| *d == s))
+    };
+    if let Ok(a) = obj.cast::<PyArrayDyn<f64>>() {
+        if !a.is_c_contiguous() {
+            return None;
+        }
+        let ro = a.try_readonly().ok()?;
+        let dims = ro.shape().to_vec();
+        if fits(&dims) {
+            return ro.as_slice().ok().map(|v| (v.to_vec(), dims));
+        }
+    } else if let Ok(a) = obj.cast::<PyArrayDyn<f32>>() {
+        if !a.is_c_contiguous() {
+            return None;
+        }
+        let ro = a.try_readonly().ok()?;
+        let dims = ro.shape().to_vec();
+        if fits(&dims) {
+            return ro
+                .as_slice()
+                .ok()
+                .map(|v| (v.iter().map(|x| f64::from(*x)).collect(), dims));
+        }
+    }
+    None
+}
+
+fn finite_or_error(
+    data: Vec<f64>,
+    dims: Vec<usize>,
+    name: &str,
+) -> PyResult<(Vec<f64>, Vec<usize>)> {
     if let Some(i) = data.iter().position(|v| !v.is_finite()) {
         return Err(value_error(format!(
             "`{name}` must be finite, got {} at flat index {i}",

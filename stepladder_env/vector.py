@@ -265,12 +265,13 @@ class StepladderVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], ND
     @staticmethod
     def _with_masks(info: dict[str, Any], valid: NDArray[np.bool_]) -> dict[str, Any]:
         """Gymnasium's vector info: every entry with its `_key` mask. The binding's arrays are
-        fresh each step and are handed out as they are (copying them was a third of this
-        env's overhead over the binding at 1024 envs); `final_info` gets copies."""
+        fresh each step and are handed out as they are (`final_info` gets copies); the masks
+        are rows of one array (each its own memory, one allocation instead of one per key)."""
+        masks = np.tile(valid, (len(info), 1))
         out: dict[str, Any] = {}
-        for key, value in info.items():
+        for (key, value), mask in zip(info.items(), masks):
             out[key] = value
-            out[f"_{key}"] = valid.copy()
+            out[f"_{key}"] = mask
         return out
 
 
