@@ -242,14 +242,14 @@ impl Integrator {
     /// Takes one accepted step from (t, x), never past `t_limit`. Returns the end time and the
     /// end state; writes the step's dense output into `dense` (in place: it is 5 N numbers,
     /// and moving it through the return value was 4 % of a control step). Contract: the last
-    /// evaluation of `f` in a successful step is at the returned end (t1, x1) (callers reuse
-    /// its by-products there). `active`: the components from this index on have derivative
+    /// evaluation of `f` in a successful step is at the returned end (t1, x1), and `f`'s last
+    /// argument says so (`true` for the end-of-step stage: callers keep its by-products). `active`: the components from this index on have derivative
     /// exactly 0 over the step ([`crate::hybrid::HybridSystem::active_len`]); the adaptive
     /// method skips their arithmetic (N for none), with bit-identical results.
     #[allow(clippy::too_many_arguments)]
     pub fn step<const N: usize>(
         &mut self,
-        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]) -> bool,
+        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N], bool) -> bool,
         t: f64,
         x: &[f64; N],
         t_limit: f64,
@@ -275,16 +275,18 @@ impl Integrator {
 
     /// One flow evaluation; non-finite values are the caller's to catch (RK4 checks every
     /// stage; DOPRI5 its error estimate, through which every stage used reaches the result).
+    /// `at_end`: this is the evaluation at the step's end (the flow's by-products are kept).
     #[inline(always)]
     fn eval<const N: usize>(
         &mut self,
-        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]) -> bool,
+        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N], bool) -> bool,
         t: f64,
         x: &[f64; N],
+        at_end: bool,
     ) -> Result<[f64; N], StepError> {
         self.evaluations += 1;
         let mut k = [0.0; N];
-        if !f(t, x, &mut k) {
+        if !f(t, x, &mut k, at_end) {
             return Err(StepError::FlowFailed);
         }
         Ok(k)
@@ -292,16 +294,16 @@ impl Integrator {
 
     fn step_rk4<const N: usize>(
         &mut self,
-        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]) -> bool,
+        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N], bool) -> bool,
         t: f64,
         x: &[f64; N],
         h: f64,
         dense: &mut Dense<N>,
     ) -> Result<(f64, [f64; N]), StepError> {
-        let k1 = self.eval(f, t, x)?;
-        let k2 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k1)], N))?;
-        let k3 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k2)], N))?;
-        let k4 = self.eval(f, t + h, &combine(x, h, &[(1.0, &k3)], N))?;
+        let k1 = self.eval(f, t, x, false)?;
+        let k2 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k1)], N), false)?;
+        let k3 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k2)], N), false)?;
+        let k4 = self.eval(f, t + h, &combine(x, h, &[(1.0, &k3)], N), false)?;
         let y = combine(
             x,
             h,
@@ -316,7 +318,7 @@ impl Integrator {
         if !finite(&y) {
             return Err(StepError::FlowFailed);
         }
-        let f1 = self.eval(f, t + h, &y)?;
+        let f1 = self.eval(f, t + h, &y, true)?;
         if !finite(&f1) {
             return Err(StepError::FlowFailed);
         }
@@ -334,7 +336,7 @@ impl Integrator {
     #[allow(clippy::too_many_arguments)]
     fn step_dopri5<const N: usize, const A: usize>(
         &mut self,
-        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N]) -> bool,
+        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N], bool) -> bool,
         t: f64,
         x: &[f64; N],
         t_limit: f64,
@@ -356,7 +358,7 @@ impl Integrator {
             .map(|c| std::array::from_fn(|i| c.k[i]));
         let k1 = match cached {
             Some(k) => k,
-            None => self.eval(f, t, x)?,
+            None => self.eval(f, t, x, false)?,
         };
         let mut h = self.h_next.min(h_max);
         loop {
@@ -370,22 +372,22 @@ impl Integrator {
             }
             let mut ys = *x;
             combine_into(&mut ys, x, h, &[(A21, &k1)], n);
-            let k2 = self.eval(f, t + C2 * h, &ys)?;
+            let k2 = self.eval(f, t + C2 * h, &ys, false)?;
             combine_into(&mut ys, x, h, &[(A31, &k1), (A32, &k2)], n);
-            let k3 = self.eval(f, t + C3 * h, &ys)?;
+            let k3 = self.eval(f, t + C3 * h, &ys, false)?;
             combine_into(&mut ys, x, h, &[(A41, &k1), (A42, &k2), (A43, &k3)], n);
-            let k4 = self.eval(f, t + C4 * h, &ys)?;
+            let k4 = self.eval(f, t + C4 * h, &ys, false)?;
             let terms = [(A51, &k1), (A52, &k2), (A53, &k3), (A54, &k4)];
             combine_into(&mut ys, x, h, &terms, n);
-            let k5 = self.eval(f, t + C5 * h, &ys)?;
+            let k5 = self.eval(f, t + C5 * h, &ys, false)?;
             let terms = [(A61, &k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)];
             combine_into(&mut ys, x, h, &terms, n);
-            let k6 = self.eval(f, t + h, &ys)?;
+            let k6 = self.eval(f, t + h, &ys, false)?;
             let terms = [(A71, &k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)];
             combine_into(&mut ys, x, h, &terms, n);
             let y = ys;
             let t1 = if last { t_limit } else { t + h };
-            let k7 = self.eval(f, t1, &y)?;
+            let k7 = self.eval(f, t1, &y, true)?;
             // The inactive components add exactly 0 (their stages are 0); the mean stays over N.
             let mut err2 = 0.0;
             for i in 0..n {
@@ -465,7 +467,7 @@ mod tests {
     use super::*;
 
     /// Harmonic oscillator x'' = -x: exact solution (cos t, -sin t).
-    fn oscillator(_t: f64, x: &[f64; 2], dx: &mut [f64; 2]) -> bool {
+    fn oscillator(_t: f64, x: &[f64; 2], dx: &mut [f64; 2], _at_end: bool) -> bool {
         dx[0] = x[1];
         dx[1] = -x[0];
         true

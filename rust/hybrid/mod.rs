@@ -80,18 +80,19 @@ pub trait HybridSystem<const N: usize> {
     /// f_k: writes ẋ = f(t, x) for mode `mode`. Returns `false` when the flow is undefined
     /// (singular contact system, non-finite values).
     fn flow(&self, mode: &Self::Mode, t: f64, x: &[f64; N], dx: &mut [f64; N]) -> bool {
-        self.flow_aux(mode, t, x, dx, &mut Self::Aux::default())
+        self.flow_aux(mode, t, x, dx, None)
     }
 
-    /// [`HybridSystem::flow`], writing its by-products into `aux` (valid only when it returns
-    /// `true`). In place: returned by value they were two 128-byte copies per evaluation.
+    /// [`HybridSystem::flow`], writing its by-products into `aux` when asked (valid only when
+    /// it returns `true`; the loop asks at a step's last stage only). In place: returned by
+    /// value they were two 128-byte copies per evaluation.
     fn flow_aux(
         &self,
         mode: &Self::Mode,
         t: f64,
         x: &[f64; N],
         dx: &mut [f64; N],
-        aux: &mut Self::Aux,
+        aux: Option<&mut Self::Aux>,
     ) -> bool;
 
     /// Components x[i], i ≥ the returned index, have derivative exactly 0 in `mode` over a

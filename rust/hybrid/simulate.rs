@@ -103,19 +103,23 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     memo.valid = false;
     while z.t < t_end {
         let mode = z.mode;
-        // The by-products of the latest flow evaluation and its time: a step's last evaluation
-        // is at its end (t1, x1) (DOPRI5's FSAL stage, RK4's Hermite slope; the contract of
-        // `Integrator::step`), where the guards are evaluated next. Debug builds check x too.
+        // The by-products of the step's end-of-step evaluation and its time: it is the step's
+        // last and at its end (t1, x1) (DOPRI5's FSAL stage, RK4's Hermite slope; the contract
+        // of `Integrator::step`), where the guards are evaluated next. Debug builds check x too.
         let mut last_t = f64::NAN;
         #[cfg(debug_assertions)]
         let mut last_x = [0.0; N];
         let active = sys.active_len(&mode, z.t, &z.x);
-        let mut flow = |t: f64, x: &[f64; N], dx: &mut [f64; N]| {
-            let ok = sys.flow_aux(&mode, t, x, dx, &mut last_aux);
-            last_t = if ok { t } else { f64::NAN };
+        let mut flow = |t: f64, x: &[f64; N], dx: &mut [f64; N], at_end: bool| {
+            let ok = sys.flow_aux(&mode, t, x, dx, at_end.then_some(&mut last_aux));
+            if at_end {
+                last_t = if ok { t } else { f64::NAN };
+            }
             #[cfg(debug_assertions)]
             {
-                last_x = *x;
+                if at_end {
+                    last_x = *x;
+                }
                 assert!(
                     !ok || dx[active..].iter().all(|v| *v == 0.0),
                     "a component past active_len moved"

@@ -1016,7 +1016,7 @@ impl HybridSystem<NX> for Walker {
         t: f64,
         x: &[f64; NX],
         dx: &mut [f64; NX],
-        aux: &mut (ContactSolution, Angles),
+        aux: Option<&mut (ContactSolution, Angles)>,
     ) -> bool {
         let th3dd = self.theta3_dd(t, x);
         let ang = angles(x);
@@ -1060,7 +1060,9 @@ impl HybridSystem<NX> for Walker {
             }
         }
         dx[IX_W_FRICTION] = friction;
-        *aux = (sol, ang);
+        if let Some(a) = aux {
+            *a = (sol, ang);
+        }
         true
     }
 

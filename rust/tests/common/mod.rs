@@ -321,7 +321,7 @@ impl HybridSystem<NX> for Tap<'_> {
         t: f64,
         x: &[f64; NX],
         dx: &mut [f64; NX],
-        aux: &mut (ContactSolution, Angles),
+        aux: Option<&mut (ContactSolution, Angles)>,
     ) -> bool {
         self.walker.flow_aux(mode, t, x, dx, aux)
     }
