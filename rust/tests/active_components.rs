@@ -7,13 +7,10 @@
 mod common;
 
 use common::*;
-use nalgebra::{Vector2, Vector5};
+use nalgebra::Vector2;
 use stepladder_env::hybrid::integrator::Method;
 use stepladder_env::hybrid::HybridSystem;
-use stepladder_env::model::contact::Contact;
-use stepladder_env::model::decorator::Decorator;
-use stepladder_env::model::params::Params;
-use stepladder_env::model::walker::{ModelOptions, IX_TH3, NX};
+use stepladder_env::model::walker::{IX_TH3, NX};
 use stepladder_env::sim::WalkerSim;
 
 /// Runs `steps` control steps of `dt` twice, skipping and integrating every component, and
@@ -71,28 +68,12 @@ fn skipping_zero_components_changes_no_bit() {
             Vector2::new(2.5, 0.0),
         ];
         let push = |i: usize| (i % 10 == 0).then(|| schedule[(i / 10) % schedule.len()]);
-        let sim = sim_at(
-            Params::stepladder().without_decorator(),
-            ModelOptions::default(),
-            method,
-            [Contact::Stick, Contact::Stick],
-            Vector5::new(0.0, 0.0, 0.26, -0.26, 0.0),
-            Vector5::zeros(),
-            Decorator::default(),
-        );
+        let sim = ladder_standing(method);
         let narrow = same_bits(&sim, 0.05, 40, &push);
         assert!(narrow > 0 && narrow < 40, "{narrow}");
 
         // The decorator rocking it (θ3 moves: 12 or 13 components; never 8).
-        let sim = sim_at(
-            Params::stepladder(),
-            ModelOptions::default(),
-            method,
-            [Contact::Stick, Contact::Stick],
-            Vector5::new(0.0, 0.0, 0.35, -0.35, 0.0),
-            Vector5::zeros(),
-            smooth_fourier(0.5, 6.0),
-        );
+        let sim = ladder_rocked(method);
         same_bits(&sim, 0.05, 30, &|_| None);
     }
 }

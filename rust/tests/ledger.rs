@@ -5,12 +5,9 @@
 mod common;
 
 use common::*;
-use nalgebra::{Vector2, Vector5};
+use nalgebra::Vector2;
 use stepladder_env::hybrid::integrator::Method;
-use stepladder_env::model::contact::Contact;
-use stepladder_env::model::decorator::Decorator;
-use stepladder_env::model::params::Params;
-use stepladder_env::model::walker::{EventKind, ModelOptions};
+use stepladder_env::model::walker::EventKind;
 use stepladder_env::sim::WalkerSim;
 
 /// What a run went through, for the report and the coverage assertions.
@@ -114,44 +111,12 @@ fn ledger_balances_through_impulses_touchdowns_and_sliding() {
         Vector2::new(2.5, 0.0),
     ];
     let push = |i: usize| (i % 10 == 0).then(|| schedule[(i / 10) % schedule.len()]);
-    let tally = check(
-        "impulse schedule",
-        |method| {
-            sim_at(
-                Params::stepladder().without_decorator(),
-                ModelOptions::default(),
-                method,
-                [Contact::Stick, Contact::Stick],
-                Vector5::new(0.0, 0.0, 0.26, -0.26, 0.0),
-                Vector5::zeros(),
-                Decorator::default(),
-            )
-        },
-        0.05,
-        50,
-        &push,
-    );
+    let tally = check("impulse schedule", ladder_standing, 0.05, 50, &push);
     assert!(tally.impulses >= 5 && tally.touchdowns >= 5 && tally.slip_events >= 4);
 
     // 2. The stepladder rocked by its decorator (Coulomb): sliding, liftoffs, touchdowns with
     //    drive impulses Λ3, the drive's work both ways.
-    let tally = check(
-        "decorator rocking",
-        |method| {
-            sim_at(
-                Params::stepladder(),
-                ModelOptions::default(),
-                method,
-                [Contact::Stick, Contact::Stick],
-                Vector5::new(0.0, 0.0, 0.35, -0.35, 0.0),
-                Vector5::zeros(),
-                smooth_fourier(0.5, 6.0),
-            )
-        },
-        0.05,
-        40,
-        &|_| None,
-    );
+    let tally = check("decorator rocking", ladder_rocked, 0.05, 40, &|_| None);
     assert!(tally.touchdowns >= 3 && tally.liftoffs >= 2 && tally.slip_events >= 8);
 
     // 3. Goswami's passive compass gait: gravity in, touchdown losses out.

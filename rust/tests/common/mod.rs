@@ -259,6 +259,34 @@ pub fn smooth_fourier(amplitude: f64, omega: f64) -> Decorator {
 }
 
 /// A simulator set up through `WalkerSim::set_state` (feet projected, anchors pinned).
+/// The stepladder without decorator standing on both feet at half-opening 0.26 rad (the
+/// scenario hip-impulse schedules start from: lifts, touchdowns, sliding).
+pub fn ladder_standing(method: Method) -> WalkerSim {
+    sim_at(
+        Params::stepladder().without_decorator(),
+        ModelOptions::default(),
+        method,
+        [Contact::Stick, Contact::Stick],
+        Vector5::new(0.0, 0.0, 0.26, -0.26, 0.0),
+        Vector5::zeros(),
+        Decorator::default(),
+    )
+}
+
+/// The stepladder standing at half-opening 0.35 rad, rocked by its decorator (smooth Fourier
+/// motion, amplitude 0.5 rad, 6 rad/s): sliding, liftoffs, touchdowns with drive impulses.
+pub fn ladder_rocked(method: Method) -> WalkerSim {
+    sim_at(
+        Params::stepladder(),
+        ModelOptions::default(),
+        method,
+        [Contact::Stick, Contact::Stick],
+        Vector5::new(0.0, 0.0, 0.35, -0.35, 0.0),
+        Vector5::zeros(),
+        smooth_fourier(0.5, 6.0),
+    )
+}
+
 pub fn sim_at(
     params: Params,
     opts: ModelOptions,
