@@ -79,7 +79,9 @@ pub struct WalkerSim {
     pub events: Vec<Event>,
     /// ζ and the decorator source as the last advance left them: an advance that starts from
     /// exactly there needs no contact settling (nothing changed discontinuously).
-    settled: Option<(HybridState<NX, Mode>, Decorator)>,
+    settled: Option<HybridState<NX, Mode>>,
+    /// ... and the decorator source then (copied only when it changed: it is 26 words).
+    settled_decorator: Decorator,
     /// The guard values there (valid while `settled` holds).
     memo: GuardMemo<GuardId>,
 }
@@ -101,6 +103,7 @@ impl WalkerSim {
             status: None,
             events: Vec::with_capacity(64),
             settled: None,
+            settled_decorator: Decorator::default(),
             memo: GuardMemo::default(),
         };
         let q = Vector5::new(0.0, 0.0, 0.3, -0.3, 0.0);
@@ -194,21 +197,21 @@ impl WalkerSim {
         if self.status.is_some() {
             return Stop::Terminal(self.status.map_or(0, |f| f as u8));
         }
-        // A non-finite state (set from outside, or left by an absurd impulse) is `numerical`;
-        // the contact solve below would otherwise name it a Painlevé case.
-        if self.z.x.iter().any(|v| !v.is_finite()) {
-            self.status = Some(Failure::Numerical);
-            self.push_failure(Failure::Numerical);
-            return Stop::Terminal(Failure::Numerical as u8);
-        }
         // An input may have changed discontinuously (a new decorator target or acceleration,
         // an impulse): the contact state must be consistent before integrating, else a force
         // that jumped negative would never cross its liftoff guard.
-        let settled = self
-            .settled
-            .as_ref()
-            .is_some_and(|(z, d)| *z == self.z && *d == self.walker.decorator);
+        let settled = self.settled.as_ref().is_some_and(|z| *z == self.z)
+            && self.settled_decorator == self.walker.decorator;
         if !settled {
+            // A non-finite state (set from outside, or left by an absurd impulse) is
+            // `numerical`; the contact solve below would otherwise name it a Painlevé case. (A
+            // settled state is the one the last advance checked at its end; NaN never compares
+            // equal, so it always lands here.)
+            if self.z.x.iter().any(|v| !v.is_finite()) {
+                self.status = Some(Failure::Numerical);
+                self.push_failure(Failure::Numerical);
+                return Stop::Terminal(Failure::Numerical as u8);
+            }
             self.memo.forget();
             self.integrator.invalidate();
             self.settle_contacts();
@@ -255,7 +258,10 @@ impl WalkerSim {
             self.status = Some(Failure::Numerical);
             self.push_failure(Failure::Numerical);
         }
-        self.settled = Some((self.z, self.walker.decorator));
+        self.settled = Some(self.z);
+        if self.settled_decorator != self.walker.decorator {
+            self.settled_decorator = self.walker.decorator;
+        }
         stop
     }
 
