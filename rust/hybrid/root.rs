@@ -3,10 +3,11 @@
 //! value kept at the other end is scaled by m = 1 − s_new / s_replaced, or ½ if m ≤ 0;
 //! Illinois always halves), and SUNDIALS' rule of keeping each trial point at least t_tol/2
 //! inside the bracket, so that a secant point at an end closes the bracket on the next
-//! evaluation. Evaluations per located crossing of the three tasks (`examples/profile_step.rs`,
-//! 1024 envs × 50 steps, t_tol = 1e-11): compass 12.3 → 4.9, stepladder impulse 15.1 → 8.7,
-//! decorator 15.3 → 5.4 (was Illinois with a bisection fallback at the ends; the walker's
-//! force guards are ~0 near their roots with a kink there, and one end never moved).
+//! evaluation. Evaluations per located crossing of the three tasks (a temporary counter here,
+//! `examples/profile_step.rs` runs of 1024 envs × 50 steps, t_tol = 1e-11): compass
+//! 12.3 → 4.9, stepladder impulse 15.1 → 8.7, decorator 15.3 → 5.4 (was Illinois with a
+//! bisection fallback at the ends; the walker's force guards are ~0 near their roots with a
+//! kink there, and one end never moved).
 
 /// Returns the right end of the final bracket: a time at which s ≤ 0, within `t_tol` of the
 /// crossing. `s` is evaluated on the step's interpolant, never by re-integrating.
