@@ -64,10 +64,21 @@ impl Decorator {
             } => (0..*n)
                 .map(|i| -amp[i] * omega[i] * omega[i] * (omega[i] * t + phase[i]).sin())
                 .sum(),
+            // Some for every other source.
+            _ => self.feedback_acceleration(theta3, theta3_d).unwrap_or(0.0),
+        }
+    }
+
+    /// θ̈3 of the state-feedback sources (`Track`, `Accel`), inlined into the flow; `None` for
+    /// `Fourier`, a function of time ([`Decorator::acceleration`]).
+    #[inline]
+    pub fn feedback_acceleration(&self, theta3: f64, theta3_d: f64) -> Option<f64> {
+        match self {
             Decorator::Track { target, omega } => {
-                omega * omega * (target - theta3) - 2.0 * omega * theta3_d
+                Some(omega * omega * (target - theta3) - 2.0 * omega * theta3_d)
             }
-            Decorator::Accel { value } => *value,
+            Decorator::Accel { value } => Some(*value),
+            Decorator::Fourier { .. } => None,
         }
     }
 

@@ -362,13 +362,15 @@ impl Walker {
         1e-9 * self.params.g
     }
 
-    /// θ̈3 of the decorator source at (t, x). The commanded acceleration (the decorator at
-    /// rest of the 4-DOF walkers) is read inline; the other sources are evaluated.
+    /// θ̈3 of the decorator source at (t, x). The state-feedback sources (a commanded
+    /// acceleration, the tracking drive that holds the 4-DOF walkers' decorator) inline; the
+    /// prescribed Fourier motion is evaluated out of line.
     #[inline]
     pub fn theta3_dd(&self, t: f64, x: &[f64; NX]) -> f64 {
-        match self.decorator {
-            Decorator::Accel { value } => value,
-            d => d.acceleration(t, x[IX_TH3], x[IX_TH3D]),
+        let (th3, th3_d) = (x[IX_TH3], x[IX_TH3D]);
+        match self.decorator.feedback_acceleration(th3, th3_d) {
+            Some(a) => a,
+            None => self.decorator.acceleration(t, th3, th3_d),
         }
     }
 
