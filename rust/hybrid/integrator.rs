@@ -24,7 +24,7 @@ pub enum Method {
 /// ledger's identity then holds to ~1e-8 (issue 2); rtol 1e-9 costs 1.45×. rk4 needs h = 0.01
 /// to meet the target (1.50 µs); h_max = 0.05 misses it below rtol 1e-8. For the batched
 /// control step at control_dt = 0.02 s rtol 1e-6 is 8–18 % cheaper (fewer rejected steps:
-/// 525–528 vs 571–643 µs per 1024 envs on 1 thread in three criterion `task_step_1024` runs)
+/// 515–528 vs 571–643 µs per 1024 envs on 1 thread in four criterion `task_step_1024` runs)
 /// at the same accuracy there.
 impl Default for Method {
     fn default() -> Self {
