@@ -16,9 +16,9 @@ import time
 from typing import Any
 
 
-def measure(iterations: int, env_id: str | None = None,
-            options: dict[str, Any] | None = None) -> dict[str, Any]:
-    """`iterations` PPO rollouts + updates of the default config (its env unless `env_id`)."""
+def measure(iterations: int, env_id: str | None = None) -> dict[str, Any]:
+    """`iterations` PPO rollouts + updates of the default config; with `env_id`, on that env
+    at its own defaults (the config's env options belong to its env)."""
     import torch
 
     from training.config import DEFAULT_CONFIG, load
@@ -26,7 +26,7 @@ def measure(iterations: int, env_id: str | None = None,
 
     cfg = load(DEFAULT_CONFIG)
     if env_id is not None:
-        cfg.env = dataclasses.replace(cfg.env, id=env_id, options=dict(options or {}))
+        cfg.env = dataclasses.replace(cfg.env, id=env_id, options={})
     torch.set_num_threads(cfg.run.torch_threads)
     venv, timer = make_training_env(cfg)
     model = build_ppo(cfg, venv)

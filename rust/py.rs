@@ -15,12 +15,13 @@ use crate::model::contact::Contact;
 use crate::model::decorator::{Decorator, MAX_HARMONICS};
 use crate::model::params::{Params as RustParams, FIELDS, PRESETS};
 use crate::model::walker::{
-    ContactModel, Event, EventKind, Failure, FrictionPolicy, Gait, ModelOptions,
+    ContactModel, Event, EventKind, Failure, FrictionPolicy, Gait, Mode, ModelOptions,
 };
 use crate::sim::WalkerSim;
 use crate::snapshot::SNAPSHOT_WORDS;
 use crate::task::{
-    Actuation, Decision, DecoratorAction, Init, StepOut, TaskConfig, OBS_DIM, OBS_NAMES,
+    support_code, Actuation, Decision, DecoratorAction, Init, StepOut, TaskConfig, OBS_DIM,
+    OBS_NAMES,
 };
 
 fn value_error(msg: impl Into<String>) -> PyErr {
@@ -58,12 +59,7 @@ fn f64_array(
         .map_err(|_| PyTypeError::new_err(format!("`{name}`: not convertible to float64")))?;
     let ro = arr.readonly();
     let dims = ro.shape().to_vec();
-    let ok = dims.len() == shape.len()
-        && dims
-            .iter()
-            .zip(shape)
-            .all(|(d, s)| s.is_none_or(|s| *d == s));
-    if !ok {
+    if !shape_fits(&dims, shape) {
         let want: Vec<String> = shape
             .iter()
             .map(|s| s.map_or("K".to_string(), |v| v.to_string()))
@@ -81,42 +77,40 @@ fn f64_array(
     finite_or_error(data, dims, name)
 }
 
-/// The data of a C-contiguous float64/float32 array whose shape matches `shape` (else None:
-/// the general path converts or reports it).
+/// Whether an array's dims match `shape` (`None`: any length there).
+fn shape_fits(dims: &[usize], shape: &[Option<usize>]) -> bool {
+    dims.len() == shape.len()
+        && dims
+            .iter()
+            .zip(shape)
+            .all(|(d, s)| s.is_none_or(|s| *d == s))
+}
+
+/// The data of a C-contiguous float64/float32 array whose shape matches `shape`, in logical
+/// order (else None: the general path converts or reports it; a Fortran-ordered array is
+/// contiguous too, but in the other order).
 fn contiguous_float(
     obj: &Bound<'_, PyAny>,
     shape: &[Option<usize>],
 ) -> Option<(Vec<f64>, Vec<usize>)> {
-    let fits = |dims: &[usize]| {
-        dims.len() == shape.len()
-            && dims
-                .iter()
-                .zip(shape)
-                .all(|(d, s)| s.is_none_or(|s| *d == s))
-    };
-    if let Ok(a) = obj.cast::<PyArrayDyn<f64>>() {
+    fn read<T: numpy::Element + Copy>(
+        obj: &Bound<'_, PyAny>,
+        shape: &[Option<usize>],
+    ) -> Option<(Vec<T>, Vec<usize>)> {
+        let a = obj.cast::<PyArrayDyn<T>>().ok()?;
         if !a.is_c_contiguous() {
             return None;
         }
         let ro = a.try_readonly().ok()?;
         let dims = ro.shape().to_vec();
-        if fits(&dims) {
-            return ro.as_slice().ok().map(|v| (v.to_vec(), dims));
-        }
-    } else if let Ok(a) = obj.cast::<PyArrayDyn<f32>>() {
-        if !a.is_c_contiguous() {
+        if !shape_fits(&dims, shape) {
             return None;
         }
-        let ro = a.try_readonly().ok()?;
-        let dims = ro.shape().to_vec();
-        if fits(&dims) {
-            return ro
-                .as_slice()
-                .ok()
-                .map(|v| (v.iter().map(|x| f64::from(*x)).collect(), dims));
-        }
+        ro.as_slice().ok().map(|v| (v.to_vec(), dims))
     }
-    None
+    read::<f64>(obj, shape).or_else(|| {
+        read::<f32>(obj, shape).map(|(v, dims)| (v.into_iter().map(f64::from).collect(), dims))
+    })
 }
 
 fn finite_or_error(
@@ -427,13 +421,9 @@ fn event_dict<'py>(py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyDict>> {
 /// (N, 5) array of per-env 5-vectors (q or q̇).
 fn rows5<'py>(
     py: Python<'py>,
-    rows: impl ExactSizeIterator<Item = Vector5<f64>>,
+    rows: impl Iterator<Item = Vector5<f64>>,
 ) -> Bound<'py, numpy::PyArray2<f64>> {
-    let n = rows.len();
-    let v: Vec<f64> = rows.flat_map(|r| [r[0], r[1], r[2], r[3], r[4]]).collect();
-    Array2::from_shape_vec((n, 5), v)
-        .expect("shape")
-        .into_pyarray(py)
+    flat_rows(py, rows.flat_map(|r| [r[0], r[1], r[2], r[3], r[4]]), 5)
 }
 
 /// (N, k) array from k values per row.
@@ -451,13 +441,9 @@ fn flat_rows<'py, T: numpy::Element>(
 /// (N, 2) contact-state codes of per-env feet.
 fn feet_codes<'py>(
     py: Python<'py>,
-    feet: impl ExactSizeIterator<Item = [Contact; 2]>,
+    feet: impl Iterator<Item = [Contact; 2]>,
 ) -> Bound<'py, numpy::PyArray2<u8>> {
-    let n = feet.len();
-    let v: Vec<u8> = feet.flat_map(|f| [f[0].code(), f[1].code()]).collect();
-    Array2::from_shape_vec((n, 2), v)
-        .expect("shape")
-        .into_pyarray(py)
+    flat_rows(py, feet.flat_map(|f| f.map(Contact::code)), 2)
 }
 
 fn status_name(s: Option<Failure>) -> &'static str {
@@ -1342,8 +1328,7 @@ impl PyTaskBatch {
             Array1::from_iter(o.iter().map(|s| s.n_events)).into_pyarray(py),
         )?;
         // The post-step state comes from `out` (filled by the workers), not from a serial
-        // pass over the envs' memory (5.5 kB each): at 1024 envs that pass was most of the
-        // binding's overhead over the Rust batch.
+        // pass over the envs' memory (1.5 kB each).
         info.set_item(
             "support",
             Array1::from_iter(o.iter().map(|s| s.support)).into_pyarray(py),
@@ -1388,8 +1373,13 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     }
     m.add("FAILURE_NAMES", failures)?;
     let support = PyDict::new(py);
-    for (c, n) in [(0u8, "flight"), (1, "A"), (2, "B"), (3, "DS")] {
-        support.set_item(c, n)?;
+    for feet in [
+        [Contact::Off, Contact::Off],
+        [Contact::Stick, Contact::Off],
+        [Contact::Off, Contact::Stick],
+        [Contact::Stick, Contact::Stick],
+    ] {
+        support.set_item(support_code(feet), Mode::new(feet).support_name())?;
     }
     m.add("SUPPORT_NAMES", support)?;
     m.add("OBS_NAMES", PyTuple::new(py, OBS_NAMES)?)?;

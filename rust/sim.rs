@@ -478,18 +478,17 @@ impl WalkerSim {
 
     /// Hip position and velocity (world frame).
     pub fn hip(&self) -> (Vector2<f64>, Vector2<f64>) {
-        // hip = pA + l u(θ1), v_hip = v_A + l θ̇1 u'(θ1): one sin_cos.
-        let x = &self.z.x;
-        let l = self.walker.params.l();
-        let (s1, c1) = crate::model::trig::sin_cos(x[2]);
-        let vel = Vector2::new(x[4] + l * x[6] * c1, x[5] - l * x[6] * s1);
-        (self.hip_at(s1, c1), vel)
+        let (s1, c1) = crate::model::trig::sin_cos(self.z.x[2]);
+        self.hip_at(s1, c1)
     }
 
-    /// The hip's position from sin θ1, cos θ1 of the current state (at hand: no trigonometry).
-    pub fn hip_at(&self, s1: f64, c1: f64) -> Vector2<f64> {
+    /// [`WalkerSim::hip`] from sin θ1, cos θ1 of the current state (at hand: no trigonometry):
+    /// hip = pA + l u(θ1), v_hip = v_A + l θ̇1 u'(θ1).
+    pub fn hip_at(&self, s1: f64, c1: f64) -> (Vector2<f64>, Vector2<f64>) {
         let (x, l) = (&self.z.x, self.walker.params.l());
-        Vector2::new(x[0] + l * s1, x[1] + l * c1)
+        let pos = Vector2::new(x[0] + l * s1, x[1] + l * c1);
+        let vel = Vector2::new(x[4] + l * x[6] * c1, x[5] - l * x[6] * s1);
+        (pos, vel)
     }
 
     /// Contact force (λ_t, λ_n) per foot at the current state (zero for feet off the ground).

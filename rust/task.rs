@@ -448,8 +448,7 @@ impl TaskEnv {
         let q = self.sim.q();
         let qd = self.sim.qd();
         let x = &self.sim.z.x;
-        // v_hip = v_A + l θ̇1 u'(θ1)
-        let v_hip = Vector2::new(x[4], x[5]) + self.sim.walker.params.l() * x[6] * ang.u_prime(0);
+        let (_, v_hip) = self.sim.hip_at(ang.s[0], ang.c[0]);
         let gr = &self.sim.walker.ground;
         let (h_a, h_b, _, _) = self.sim.walker.heights_at(x, ang);
         let feet = self.sim.z.mode.feet;
@@ -524,7 +523,7 @@ impl TaskEnv {
             }
         }
         let ang = crate::model::walker::angles(&self.sim.z.x);
-        let hip = self.sim.hip_at(ang.s[0], ang.c[0]);
+        let (hip, _) = self.sim.hip_at(ang.s[0], ang.c[0]);
         let s = self.sim.walker.ground.along(&hip);
         let e = self.energy_counter();
         let progress = s - self.s_prev;

@@ -227,8 +227,7 @@ class StepladderVecEnv(VecEnv):
             truncated = (self._elapsed >= self.max_episode_steps) & ~terminated
         dones = terminated | truncated
 
-        # One dict per env (SB3's contract), built row-wise at C speed: zip over the columns'
-        # lists (a per-key Python loop over the envs was 1.1 ms per step at 1024 envs).
+        # One dict per env (SB3's contract), built row-wise: zip over the columns' lists.
         keys = [key for key in INFO_KEYS if key in info] + ["failure", "mode"]
         columns = [info[key].tolist() for key in keys[:-2]]
         columns.append([_FAILURE_LABELS[f] for f in info["failure"].tolist()])

@@ -156,16 +156,17 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
-/// y = x + h Σ a_j k_j on the first `n` components (the rest have k_j = 0: y = x there).
+/// y = x + h Σ a_j k_j
 #[inline(always)]
-fn combine<const N: usize>(x: &[f64; N], h: f64, terms: &[(f64, &[f64; N])], n: usize) -> [f64; N] {
+fn combine<const N: usize>(x: &[f64; N], h: f64, terms: &[(f64, &[f64; N])]) -> [f64; N] {
     let mut y = *x;
-    combine_into(&mut y, x, h, terms, n);
+    combine_into(&mut y, x, h, terms, N);
     y
 }
 
-/// [`combine`] into a stage buffer `y` whose components from `n` on already equal x's (the
-/// DOPRI5 stages share one: no copy of x per stage).
+/// [`combine`] on the first `n` components, into a stage buffer `y` whose components from `n`
+/// on already equal x's (they have k_j = 0; the DOPRI5 stages share one buffer: no copy of x
+/// per stage).
 #[inline(always)]
 fn combine_into<const N: usize>(
     y: &mut [f64; N],
@@ -244,9 +245,10 @@ impl Integrator {
     /// end state; writes the step's dense output into `dense` (in place: it is 5 N numbers,
     /// and moving it through the return value was 4 % of a control step). Contract: the last
     /// evaluation of `f` in a successful step is at the returned end (t1, x1), and `f`'s last
-    /// argument says so (`true` for the end-of-step stage: callers keep its by-products). `active`: the components from this index on have derivative
-    /// exactly 0 over the step ([`crate::hybrid::HybridSystem::active_len`]); the adaptive
-    /// method skips their arithmetic (N for none), with bit-identical results.
+    /// argument says so (`true` for the end-of-step stage: callers keep its by-products).
+    /// `active`: the components from this index on have derivative exactly 0 over the step
+    /// ([`crate::hybrid::HybridSystem::active_len`]); the adaptive method skips their
+    /// arithmetic (N for none), with bit-identical results.
     #[allow(clippy::too_many_arguments)]
     pub fn step<const N: usize>(
         &mut self,
@@ -262,7 +264,8 @@ impl Integrator {
             Method::Dopri5 { rtol, atol, h_max } => {
                 // The active width rounded up to a multiple of 4 (the extra components have zero
                 // derivative as well, so the result is the same) and fixed at compile time: the
-                // stage loops then unroll and vectorize (dynamic widths ran scalar).
+                // stage loops then unroll and vectorize (a runtime width: 6 % more instructions
+                // per compass control step, cachegrind).
                 let tol = (rtol, atol, h_max);
                 match active.min(N) {
                     0..=4 => self.step_dopri5::<N, 4>(f, t, x, t_limit, tol, dense),
@@ -302,9 +305,9 @@ impl Integrator {
         dense: &mut Dense<N>,
     ) -> Result<(f64, [f64; N]), StepError> {
         let k1 = self.eval(f, t, x, false)?;
-        let k2 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k1)], N), false)?;
-        let k3 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k2)], N), false)?;
-        let k4 = self.eval(f, t + h, &combine(x, h, &[(1.0, &k3)], N), false)?;
+        let k2 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k1)]), false)?;
+        let k3 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k2)]), false)?;
+        let k4 = self.eval(f, t + h, &combine(x, h, &[(1.0, &k3)]), false)?;
         let y = combine(
             x,
             h,
@@ -314,7 +317,6 @@ impl Integrator {
                 (1.0 / 3.0, &k3),
                 (1.0 / 6.0, &k4),
             ],
-            N,
         );
         if !finite(&y) {
             return Err(StepError::FlowFailed);

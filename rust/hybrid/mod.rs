@@ -85,7 +85,7 @@ pub trait HybridSystem<const N: usize> {
 
     /// [`HybridSystem::flow`], writing its by-products into `aux` when asked (valid only when
     /// it returns `true`; the loop asks at a step's last stage only). In place: returned by
-    /// value they were two 128-byte copies per evaluation.
+    /// value they were copied twice per evaluation (112 bytes for the walker).
     fn flow_aux(
         &self,
         mode: &Self::Mode,

@@ -201,8 +201,8 @@ const REST_SPEED: f64 = 1e-8;
 const SLIP_REVERSAL_SPEED: f64 = 5e-9;
 
 /// Guards s_i of the walker. All falling (event when s goes from > 0 to ≤ 0). The payload is
-/// the foot (0 = A, 1 = B) as a byte: a mode's guard set is then 24 bytes, not 136 (its copy
-/// was 4 % of a compass control step).
+/// the foot (0 = A, 1 = B) as a byte: a mode's guard set is then 24 bytes, not 136 (`perf`
+/// put 3.9 % of a compass control step in copying it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GuardId {
     /// s = h(foot) (armed) or h(foot) + sink_depth (not yet armed).
