@@ -1,7 +1,7 @@
 //! Steps the benchmark's compass task (1024 envs, control_dt 0.02 s, 1 thread) a fixed number
 //! of times: a stable workload for `perf stat` / `perf record` while tuning the hot loop.
 //! `cargo run --release --example profile_step -- [steps] [task] [threads] [rtol] [envs]`,
-//! task: compass | impulse | decorator; envs default 1024.
+//! task: compass | impulse | decorator | training; envs default 1024.
 use stepladder_env::batch::TaskBatch;
 use stepladder_env::hybrid::integrator::Method;
 use stepladder_env::model::params::Params;
@@ -17,6 +17,18 @@ fn main() {
     let rtol: f64 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1e-8);
     let (cfg, amplitude) = match task {
         "impulse" => (TaskConfig::default(), 0.1),
+        // The default training config (`training/configs/default.toml`) under PPO's first
+        // policy (actions of scale e^-0.5 ≈ 0.6).
+        "training" => (
+            TaskConfig {
+                stance_half_angle: 0.8,
+                control_dt: 0.1,
+                impulse_max: 2.0,
+                reset_noise: 0.01,
+                ..TaskConfig::default()
+            },
+            0.6,
+        ),
         "decorator" => (
             TaskConfig {
                 params: Params::stepladder(),
@@ -55,6 +67,10 @@ fn main() {
     let mut obs = vec![0.0f32; n * OBS_DIM];
     let mut out = vec![StepOut::default(); n];
     let mut rng = Rng::new(0x9E37_79B9_7F4A_7C15);
+    // Sixth argument `events`: also count the events by kind and the contact states the steps
+    // end in (outside the timed work's meaning: the timing then includes the counting).
+    let tally = args.get(6).is_some_and(|s| s == "events");
+    let mut kinds = std::collections::BTreeMap::<String, u64>::new();
     let t0 = std::time::Instant::now();
     let mut events = 0u64;
     for _ in 0..steps {
@@ -63,6 +79,17 @@ fn main() {
         }
         b.step(&actions, &mut obs, &mut out);
         events += out.iter().map(|o| u64::from(o.n_events)).sum::<u64>();
+        if tally {
+            for e in &b.envs {
+                for ev in &e.sim.events {
+                    *kinds
+                        .entry(format!("event {}", ev.kind.name()))
+                        .or_default() += 1;
+                }
+                let feet = e.sim.z.mode.feet;
+                *kinds.entry(format!("ends in {:?}", feet)).or_default() += 1;
+            }
+        }
         b.reset_terminated(&out, &mut obs);
     }
     let dt = t0.elapsed().as_secs_f64();
@@ -80,4 +107,7 @@ fn main() {
         events as f64 / (steps * n) as f64,
         evals as f64 / (steps * n) as f64
     );
+    for (k, c) in &kinds {
+        println!("  {k}: {:.4} per env-step", *c as f64 / (steps * n) as f64);
+    }
 }

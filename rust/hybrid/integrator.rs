@@ -241,6 +241,28 @@ impl Integrator {
         self.fsal = None;
     }
 
+    /// Passes over [t, t_limit] at a rest point (ẋ = 0: every step would return x unchanged
+    /// with error 0) as the steps would: the step sizes the controller proposes then grow by
+    /// its largest factor up to h_max, the last one landing on `t_limit`. Replaying them
+    /// leaves the proposed step bit for bit where integrating would have; no flow evaluation.
+    pub fn skip_rest(&mut self, t: f64, t_limit: f64) {
+        let Method::Dopri5 { h_max, .. } = self.method else {
+            return; // RK4 keeps no state between steps.
+        };
+        let mut t = t;
+        while t < t_limit {
+            let remaining = t_limit - t;
+            let mut h = self.h_next.min(h_max);
+            let last = h >= remaining * 0.9;
+            if last {
+                h = remaining;
+            }
+            t = if last { t_limit } else { t + h };
+            // err = 0 < 1e-4: fac = 5 (see `step_dopri5`).
+            self.h_next = (h * 5.0).min(h_max);
+        }
+    }
+
     /// Takes one accepted step from (t, x), never past `t_limit`. Returns the end time and the
     /// end state; writes the step's dense output into `dense` (in place: it is 5 N numbers,
     /// and moving it through the return value was 4 % of a control step). Contract: the last

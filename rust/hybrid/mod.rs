@@ -98,6 +98,9 @@ pub trait HybridSystem<const N: usize> {
     /// Components x[i], i ≥ the returned index, have derivative exactly 0 in `mode` over a
     /// whole step from (t, x) (unused coordinates of this mode: they stay put, and the
     /// integrator need not carry them; the result is bit for bit the same). Default: none.
+    /// 0 declares (t, x) a rest point of the mode: ẋ = 0 from there on, so x stays put until
+    /// the requested time, and so do the guard values (they may depend on t only through x
+    /// there). The loop then skips the integration to the end of the call.
     fn active_len(&self, _mode: &Self::Mode, _t: f64, _x: &[f64; N]) -> usize {
         N
     }

@@ -110,6 +110,22 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
         #[cfg(debug_assertions)]
         let mut last_x = [0.0; N];
         let active = sys.active_len(&mode, z.t, &z.x);
+        if active == 0 {
+            // A rest point (see `HybridSystem::active_len`): x and the guard values g0 hold
+            // until t_end; integrating ẋ = 0 would return the same x bit for bit (and the
+            // controller's step sizes are replayed).
+            #[cfg(debug_assertions)]
+            {
+                let mut dx = [f64::NAN; N];
+                assert!(
+                    !sys.flow(&mode, z.t, &z.x, &mut dx) || dx.iter().all(|v| *v == 0.0),
+                    "a rest point that moves"
+                );
+            }
+            integ.skip_rest(z.t, t_end);
+            z.t = t_end;
+            break;
+        }
         let mut flow = |t: f64, x: &[f64; N], dx: &mut [f64; N], at_end: bool| {
             let ok = sys.flow_aux(&mode, t, x, dx, at_end.then_some(&mut last_aux));
             if at_end {

@@ -1071,12 +1071,20 @@ impl HybridSystem<NX> for Walker {
     /// The state's tail is θ3, θ̇3, then the ledger W_drive, |W_drive|, W_friction: without a
     /// sliding foot the friction work does not change; with the decorator still (at rest and
     /// commanded to stay) neither do θ3, θ̇3 nor the drive work (Q3 θ̇3 = 0). The compass walker
-    /// integrates 8 of 13 components.
+    /// integrates 8 of 13 components. Both feet sticking with the frame and the decorator at
+    /// rest is a rest point (0): the rigid arch of MODEL.md §2 has q̈_f = 0, the projection
+    /// left q̇_f exactly 0 there, and no guard then changes (the forces are those of statics).
     fn active_len(&self, mode: &Mode, _t: f64, x: &[f64; NX]) -> usize {
         if mode.feet.iter().any(|c| matches!(c, Contact::Slide(_))) {
             NX
         } else if x[IX_TH3D] == 0.0 && self.decorator.is_still(x[IX_TH3]) {
-            IX_TH3
+            let rest = mode.feet == [Contact::Stick, Contact::Stick]
+                && x[IX_QD..IX_QD + 4].iter().all(|v| *v == 0.0);
+            if rest {
+                0
+            } else {
+                IX_TH3
+            }
         } else {
             IX_W_FRICTION
         }

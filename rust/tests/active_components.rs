@@ -14,29 +14,30 @@ use stepladder_env::model::walker::{IX_TH3, NX};
 use stepladder_env::sim::WalkerSim;
 
 /// Runs `steps` control steps of `dt` twice, skipping and integrating every component, and
-/// asserts the two agree bit for bit; returns how many steps ran narrow (active_len < NX).
+/// asserts the two agree bit for bit; returns how many steps ran narrow (active_len < NX) and
+/// how many of those started at a rest point (active_len 0: the loop skips the integration).
 fn same_bits(
     sim: &WalkerSim,
     dt: f64,
     steps: usize,
     push: &dyn Fn(usize) -> Option<Vector2<f64>>,
-) -> usize {
+) -> (usize, usize) {
     let mut narrow = TappedRun::from_sim(sim);
     let mut full = TappedRun::from_sim(sim);
     full.full_width = true;
-    let mut narrow_steps = 0;
+    let (mut narrow_steps, mut rest_steps) = (0, 0);
     for i in 0..steps {
-        if narrow
-            .walker
-            .active_len(&narrow.z.mode, narrow.z.t, &narrow.z.x)
-            < NX
-        {
-            narrow_steps += 1;
-        }
         for run in [&mut narrow, &mut full] {
             if let Some(p) = push(i) {
                 run.hip_impulse(p);
             }
+        }
+        let width = narrow
+            .walker
+            .active_len(&narrow.z.mode, narrow.z.t, &narrow.z.x);
+        narrow_steps += usize::from(width < NX);
+        rest_steps += usize::from(width == 0);
+        for run in [&mut narrow, &mut full] {
             run.advance(dt);
         }
         let bits = |x: &[f64; NX]| x.map(f64::to_bits);
@@ -45,12 +46,17 @@ fn same_bits(
         assert!(narrow.z.mode == full.z.mode, "step {i}");
         assert_eq!(narrow.log.len(), full.log.len(), "step {i}");
         assert_eq!(narrow.failure, full.failure, "step {i}");
+        assert_eq!(
+            narrow.integrator.proposed_step().to_bits(),
+            full.integrator.proposed_step().to_bits(),
+            "step {i}"
+        );
         if narrow.failure.is_some() {
             break;
         }
     }
     assert!(narrow.log.len() >= 3, "the run went through events");
-    narrow_steps
+    (narrow_steps, rest_steps)
 }
 
 #[test]
@@ -59,7 +65,7 @@ fn skipping_zero_components_changes_no_bit() {
         // Goswami's passive gait: 8 of 13 components all the way.
         let sim = goswami_sim(method);
         assert_eq!(sim.walker.active_len(&sim.z.mode, 0.0, &sim.z.x), IX_TH3);
-        assert_eq!(same_bits(&sim, 0.02, 200, &|_| None), 200);
+        assert_eq!(same_bits(&sim, 0.02, 200, &|_| None), (200, 0));
 
         // Hip impulses on the stepladder: sticking (narrow) and sliding (all 13) phases.
         let schedule = [
@@ -69,8 +75,9 @@ fn skipping_zero_components_changes_no_bit() {
         ];
         let push = |i: usize| (i % 10 == 0).then(|| schedule[(i / 10) % schedule.len()]);
         let sim = ladder_standing(method);
-        let narrow = same_bits(&sim, 0.05, 40, &push);
+        let (narrow, rest) = same_bits(&sim, 0.05, 40, &push);
         assert!(narrow > 0 && narrow < 40, "{narrow}");
+        assert!(rest > 0, "the frame came to rest between the pushes");
 
         // The decorator rocking it (θ3 moves: 12 or 13 components; never 8).
         let sim = ladder_rocked(method);
