@@ -5,14 +5,15 @@ use nalgebra::{Vector2, Vector5};
 
 use crate::hybrid::integrator::{Integrator, Method};
 use crate::hybrid::simulate::{advance, GuardMemo, HybridState, LoopSettings, Stop};
-use crate::hybrid::HybridSystem;
-use crate::model::contact::Contact;
+use crate::hybrid::{same_bits, HybridSystem};
+use crate::model::contact::{Contact, ContactSolution};
 use crate::model::decorator::Decorator;
 use crate::model::dynamics::potential_energy;
 use crate::model::params::Params;
+use crate::model::trig::Angles;
 use crate::model::walker::{
-    q_of, qd_of, Event, EventKind, Failure, GuardId, Mode, ModelOptions, Walker, IX_QD, IX_TH3,
-    IX_TH3D, IX_W_DRIVE, IX_W_DRIVE_ABS, IX_W_FRICTION, NX,
+    angles, q_of, qd_of, Event, EventKind, Failure, GuardId, Mode, ModelOptions, Walker, IX_QD,
+    IX_TH3, IX_TH3D, IX_W_DRIVE, IX_W_DRIVE_ABS, IX_W_FRICTION, NX,
 };
 use crate::snapshot::{Reader, SnapshotError, Writer};
 
@@ -83,7 +84,7 @@ pub struct WalkerSim {
     /// ... and the decorator source then (copied only when it changed: it is 26 words).
     settled_decorator: Decorator,
     /// The guard values there (valid while `settled` holds).
-    memo: GuardMemo<GuardId>,
+    memo: GuardMemo<GuardId, (ContactSolution, Angles)>,
 }
 
 impl WalkerSim {
@@ -200,13 +201,15 @@ impl WalkerSim {
         // An input may have changed discontinuously (a new decorator target or acceleration,
         // an impulse): the contact state must be consistent before integrating, else a force
         // that jumped negative would never cross its liftoff guard.
-        let settled = self.settled.as_ref().is_some_and(|z| *z == self.z)
-            && self.settled_decorator == self.walker.decorator;
+        // (Bit for bit: the state the last call left, which it checked finite, or a new one.)
+        let settled = self.settled.as_ref().is_some_and(|z| {
+            z.t == self.z.t && same_bits(&z.x, &self.z.x) && z.mode == self.z.mode
+        }) && self.settled_decorator == self.walker.decorator;
         if !settled {
             // A non-finite state (set from outside, or left by an absurd impulse) is
             // `numerical`; the contact solve below would otherwise name it a Painlevé case. (A
-            // settled state is the one the last advance checked at its end; NaN never compares
-            // equal, so it always lands here.)
+            // settled state is the one the last advance checked at its end: a non-finite state
+            // there ended the episode, so a non-finite state here is a new one.)
             if self.z.x.iter().any(|v| !v.is_finite()) {
                 self.status = Some(Failure::Numerical);
                 self.push_failure(Failure::Numerical);
@@ -480,6 +483,20 @@ impl WalkerSim {
     pub fn hip(&self) -> (Vector2<f64>, Vector2<f64>) {
         let (s1, c1) = crate::model::trig::sin_cos(self.z.x[2]);
         self.hip_at(s1, c1)
+    }
+
+    /// The trigonometry of the current state's angles: the last advance's final flow
+    /// evaluation computed it when the state is still the one that call left.
+    pub fn state_angles(&self) -> Angles {
+        let kept = |z: &HybridState<NX, Mode>| {
+            [2, 3, IX_TH3]
+                .iter()
+                .all(|&i| z.x[i].to_bits() == self.z.x[i].to_bits())
+        };
+        match (self.memo.aux(), &self.settled) {
+            (Some((_, ang)), Some(z)) if kept(z) => *ang,
+            _ => angles(&self.z.x),
+        }
     }
 
     /// [`WalkerSim::hip`] from sin θ1, cos θ1 of the current state (at hand: no trigonometry):

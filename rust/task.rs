@@ -522,7 +522,7 @@ impl TaskEnv {
                 }
             }
         }
-        let ang = crate::model::walker::angles(&self.sim.z.x);
+        let ang = self.sim.state_angles();
         let (hip, _) = self.sim.hip_at(ang.s[0], ang.c[0]);
         let s = self.sim.walker.ground.along(&hip);
         let e = self.energy_counter();

@@ -6,6 +6,8 @@
 //! * [`Method::Rk4`]: classic fixed-step RK4 with a cubic Hermite interpolant; the hand-written
 //!   baseline the adaptive method is measured against.
 
+use super::same_bits;
+
 /// Integration method and its accuracy settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Method {
@@ -379,7 +381,11 @@ impl Integrator {
         let cached = self
             .fsal
             .as_ref()
-            .filter(|c| N <= FSAL_MAX && c.t == t && c.x[..N] == x[..])
+            .filter(|c| {
+                N <= FSAL_MAX
+                    && c.t == t
+                    && <&[f64; N]>::try_from(&c.x[..N]).is_ok_and(|cx| same_bits(cx, x))
+            })
             .map(|c| std::array::from_fn(|i| c.k[i]));
         let k1 = match cached {
             Some(k) => k,
@@ -467,7 +473,9 @@ impl Integrator {
                     self.h_next = (h * fac).min(h_max);
                 }
                 if N <= FSAL_MAX {
-                    let c = self.fsal.get_or_insert(Fsal {
+                    // (Built only when absent: an eager empty cache was a 256-byte memset per
+                    // step.)
+                    let c = self.fsal.get_or_insert_with(|| Fsal {
                         t: t1,
                         x: [0.0; FSAL_MAX],
                         k: [0.0; FSAL_MAX],

@@ -10,6 +10,18 @@ pub mod integrator;
 pub mod root;
 pub mod simulate;
 
+/// Whether two states are the same bit for bit (what reusing a flow evaluation or a guard
+/// value at a state needs; `==` on floats would also equate 0.0 with −0.0). One xor-or pass
+/// that vectorizes: the element-wise float comparisons it replaced were 4 % of a compass
+/// control step (cachegrind).
+#[inline(always)]
+pub fn same_bits<const N: usize>(a: &[f64; N], b: &[f64; N]) -> bool {
+    a.iter()
+        .zip(b)
+        .fold(0u64, |acc, (p, q)| acc | (p.to_bits() ^ q.to_bits()))
+        == 0
+}
+
 /// Most guards any mode may declare (fixed capacity: no allocation in the hot loop).
 pub const MAX_GUARDS: usize = 8;
 
@@ -137,6 +149,13 @@ pub trait HybridSystem<const N: usize> {
     /// the mode (no drift) and updates of the discrete memory (guard arming). Returns `true`
     /// when the flow at the new x is, bit for bit, the flow at the old one (the projection
     /// moved only coordinates this mode's flow does not read): the integrator's last stage and
-    /// the guards' by-products then stay valid.
-    fn after_step(&self, mode: &mut Self::Mode, t: f64, x: &mut [f64; N]) -> bool;
+    /// the guards' by-products then stay valid. `aux`: the flow's by-products at the step's
+    /// end (t, x) as it was before the call, when at hand.
+    fn after_step(
+        &self,
+        mode: &mut Self::Mode,
+        t: f64,
+        x: &mut [f64; N],
+        aux: Option<&Self::Aux>,
+    ) -> bool;
 }

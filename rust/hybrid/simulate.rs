@@ -3,7 +3,7 @@
 
 use super::integrator::{Dense, Integrator, StepError};
 use super::root::find_crossing;
-use super::{GuardSet, HybridSystem, Jump, MAX_GUARDS};
+use super::{same_bits, GuardSet, HybridSystem, Jump, MAX_GUARDS};
 
 /// Hybrid state ζ = (x, x_d) with its time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -50,29 +50,37 @@ impl Default for LoopSettings {
 /// next call to start from: without it each call begins by evaluating every guard, a contact
 /// solve for the force guards (one flow's worth of work per control step). The caller keeps it
 /// only while neither that state nor the system changes (else [`GuardMemo::forget`]).
+/// With them, the flow's by-products at that state when the loop had them (the walker's
+/// trigonometry: the task's observation reads it instead of recomputing it).
 #[derive(Clone, Copy, Debug)]
-pub struct GuardMemo<G: Copy> {
+pub struct GuardMemo<G: Copy, A: Copy> {
     guards: GuardSet<G>,
     values: [f64; MAX_GUARDS],
+    aux: Option<A>,
     valid: bool,
 }
 
-impl<G: Copy> Default for GuardMemo<G> {
+impl<G: Copy, A: Copy> Default for GuardMemo<G, A> {
     fn default() -> Self {
         Self {
             guards: GuardSet::default(),
             values: [0.0; MAX_GUARDS],
+            aux: None,
             valid: false,
         }
     }
 }
 
-impl<G: Copy> GuardMemo<G> {
+impl<G: Copy, A: Copy> GuardMemo<G, A> {
     pub fn forget(&mut self) {
         self.valid = false;
     }
     pub fn is_valid(&self) -> bool {
         self.valid
+    }
+    /// The flow's by-products at the state the memo was left at (valid memo only).
+    pub fn aux(&self) -> Option<&A> {
+        self.aux.as_ref().filter(|_| self.valid)
     }
 }
 
@@ -84,7 +92,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     t_end: f64,
     integ: &mut Integrator,
     settings: &LoopSettings,
-    memo: &mut GuardMemo<S::Guard>,
+    memo: &mut GuardMemo<S::Guard, S::Aux>,
     mut on_event: impl FnMut(S::Record) -> bool,
 ) -> Stop {
     let mut events = 0usize;
@@ -93,6 +101,8 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     let mut dense = Dense::default();
     let mut last_aux = S::Aux::default();
     let mut guards;
+    // The flow's by-products at the current (t, x), when known.
+    let mut end_aux = None;
     if memo.valid {
         guards = memo.guards;
         g0 = memo.values;
@@ -124,6 +134,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
             }
             integ.skip_rest(z.t, t_end);
             z.t = t_end;
+            end_aux = None; // not evaluated at t_end (the same values, unless t enters them)
             break;
         }
         let mut flow = |t: f64, x: &[f64; N], dx: &mut [f64; N], at_end: bool| {
@@ -195,8 +206,9 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
                 z.t = t1;
                 z.x = x1;
                 let mode_before = z.mode;
-                let flow_kept = sys.after_step(&mut z.mode, z.t, &mut z.x);
-                if z.x == x1 && mode_before == z.mode {
+                let flow_kept = sys.after_step(&mut z.mode, z.t, &mut z.x, aux);
+                let unchanged = same_bits(&z.x, &x1);
+                if unchanged && mode_before == z.mode {
                     // Nothing projected or re-armed: the end values start the next step.
                     g0 = g1;
                 } else {
@@ -208,6 +220,11 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
                     };
                     sys.guard_values(&z.mode, &guards, z.t, &z.x, aux, &mut g0[..n]);
                 }
+                end_aux = if unchanged || flow_kept {
+                    aux.copied()
+                } else {
+                    None
+                };
             }
             Some((tc, Jump::Continue { x, mode, record })) => {
                 let requested = on_event(record);
@@ -223,6 +240,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
                     return Stop::Requested;
                 }
                 integ.after_jump();
+                end_aux = None;
                 guards = sys.guards(&z.mode);
                 sys.guard_values(&z.mode, &guards, z.t, &z.x, None, &mut g0[..guards.len()]);
             }
@@ -247,6 +265,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     *memo = GuardMemo {
         guards,
         values: g0,
+        aux: end_aux,
         valid: true,
     };
     Stop::Reached

@@ -432,6 +432,11 @@ impl Walker {
     /// θ2 = 2γ − θ1 (equal legs); a sticking foot at its anchor with zero velocity; a sliding
     /// foot on the ground line with zero normal velocity. Also re-imposes a prescribed θ3(t).
     pub fn project(&self, mode: &Mode, t: f64, x: &mut [f64; NX]) {
+        self.project_at(mode, t, x, None);
+    }
+
+    /// [`Walker::project`] with the trigonometry of x's angles at hand (`ang`).
+    fn project_at(&self, mode: &Mode, t: f64, x: &mut [f64; NX], ang: Option<&Angles>) {
         let l = self.params.l();
         let gamma = self.params.slope;
         let n = self.ground.n;
@@ -460,8 +465,10 @@ impl Walker {
             }
         }
         // Offset foot B − foot A and its rate, given the angles (not needed on a sticking A).
+        // The angles given hold unless the double-support projection above moved them.
+        let ang = ang.filter(|_| !(on[0] && on[1]));
         let offset = |x: &[f64; NX]| {
-            let ang = angles(x);
+            let ang = ang.copied().unwrap_or_else(|| angles(x));
             (l * (ang.u(0) - ang.u(1)), leg_offset_rate(l, &ang, x))
         };
         let (pa, va) = if mode.feet[0] == Contact::Stick {
@@ -1210,9 +1217,15 @@ impl HybridSystem<NX> for Walker {
         }
     }
 
-    fn after_step(&self, mode: &mut Mode, t: f64, x: &mut [f64; NX]) -> bool {
+    fn after_step(
+        &self,
+        mode: &mut Mode,
+        t: f64,
+        x: &mut [f64; NX],
+        aux: Option<&(ContactSolution, Angles)>,
+    ) -> bool {
         let before = *x;
-        self.project(mode, t, x);
+        self.project_at(mode, t, x, aux.map(|a| &a.1));
         // The single-support flows do not read x[0..2], x[4..6] (see `flow_aux`).
         let single_stick = matches!(
             mode.feet,
@@ -1226,7 +1239,11 @@ impl HybridSystem<NX> for Walker {
         // Arm the touchdown guard of a foot that is off and has risen above arm_height (the
         // heights are needed only while some foot waits to be armed).
         if (0..2).any(|k| mode.feet[k] == Contact::Off && !mode.armed[k]) {
-            let (h_a, h_b, _, _) = self.heights(x);
+            let same_angles = [2, 3, IX_TH3].iter().all(|&i| x[i] == before[i]);
+            let (h_a, h_b, _, _) = match aux {
+                Some((_, ang)) if same_angles => self.heights_at(x, ang),
+                _ => self.heights(x),
+            };
             for (k, h) in [h_a, h_b].into_iter().enumerate() {
                 if mode.feet[k] == Contact::Off && h > self.opts.arm_height {
                     mode.armed[k] = true;
@@ -1270,7 +1287,7 @@ mod tests {
                         drifted[i] += 1e-9 * r();
                     }
                     let mut projected = drifted;
-                    let kept = w.after_step(&mut mode, 0.3, &mut projected);
+                    let kept = w.after_step(&mut mode, 0.3, &mut projected, None);
                     assert!(kept, "{feet:?}");
                     assert_ne!(projected, drifted);
                     let (mut f0, mut f1) = ([0.0; NX], [0.0; NX]);
@@ -1287,7 +1304,7 @@ mod tests {
             x[2] = 0.3;
             x[3] = -0.25;
             x[6] = 0.1;
-            assert!(!w.after_step(&mut mode, 0.0, &mut x));
+            assert!(!w.after_step(&mut mode, 0.0, &mut x, None));
         }
     }
 }

@@ -405,8 +405,14 @@ impl HybridSystem<NX> for Tap<'_> {
         j
     }
 
-    fn after_step(&self, mode: &mut Mode, t: f64, x: &mut [f64; NX]) -> bool {
-        self.walker.after_step(mode, t, x)
+    fn after_step(
+        &self,
+        mode: &mut Mode,
+        t: f64,
+        x: &mut [f64; NX],
+        aux: Option<&(ContactSolution, Angles)>,
+    ) -> bool {
+        self.walker.after_step(mode, t, x, aux)
     }
 }
 
