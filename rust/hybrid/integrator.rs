@@ -101,7 +101,8 @@ pub enum StepError {
 pub struct Integrator {
     pub method: Method,
     h_next: f64,
-    /// Flow evaluations so far (for the benchmarks).
+    /// Flow evaluations so far (for the benchmarks; counted per step attempt, so a flow
+    /// failing mid-step counts the attempt's remaining stages too).
     pub evaluations: u64,
     /// First same as last: the flow at the end of the last accepted DOPRI5 step, reused as
     /// the next step's first stage when that step starts exactly there (saves 1 of 7
@@ -304,15 +305,15 @@ impl Integrator {
     /// One flow evaluation; non-finite values are the caller's to catch (RK4 checks every
     /// stage; DOPRI5 its error estimate, through which every stage used reaches the result).
     /// `at_end`: this is the evaluation at the step's end (the flow's by-products are kept).
+    /// Free of `self`: a counter bumped per evaluation was reloaded and stored around every
+    /// flow call (62 instructions per compass control step); the steps count their attempts.
     #[inline(always)]
     fn eval<const N: usize>(
-        &mut self,
         f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N], bool) -> bool,
         t: f64,
         x: &[f64; N],
         at_end: bool,
     ) -> Result<[f64; N], StepError> {
-        self.evaluations += 1;
         let mut k = [0.0; N];
         if !f(t, x, &mut k, at_end) {
             return Err(StepError::FlowFailed);
@@ -328,10 +329,11 @@ impl Integrator {
         h: f64,
         dense: &mut Dense<N>,
     ) -> Result<(f64, [f64; N]), StepError> {
-        let k1 = self.eval(f, t, x, false)?;
-        let k2 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k1)]), false)?;
-        let k3 = self.eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k2)]), false)?;
-        let k4 = self.eval(f, t + h, &combine(x, h, &[(1.0, &k3)]), false)?;
+        self.evaluations += 5;
+        let k1 = Self::eval(f, t, x, false)?;
+        let k2 = Self::eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k1)]), false)?;
+        let k3 = Self::eval(f, t + 0.5 * h, &combine(x, h, &[(0.5, &k2)]), false)?;
+        let k4 = Self::eval(f, t + h, &combine(x, h, &[(1.0, &k3)]), false)?;
         let y = combine(
             x,
             h,
@@ -345,7 +347,7 @@ impl Integrator {
         if !finite(&y) {
             return Err(StepError::FlowFailed);
         }
-        let f1 = self.eval(f, t + h, &y, true)?;
+        let f1 = Self::eval(f, t + h, &y, true)?;
         if !finite(&f1) {
             return Err(StepError::FlowFailed);
         }
@@ -389,7 +391,10 @@ impl Integrator {
             .map(|c| std::array::from_fn(|i| c.k[i]));
         let k1 = match cached {
             Some(k) => k,
-            None => self.eval(f, t, x, false)?,
+            None => {
+                self.evaluations += 1;
+                Self::eval(f, t, x, false)?
+            }
         };
         let mut h = self.h_next.min(h_max);
         loop {
@@ -401,24 +406,25 @@ impl Integrator {
             if last {
                 h = remaining;
             }
+            self.evaluations += 6;
             let mut ys = *x;
             combine_into(&mut ys, x, h, &[(A21, &k1)], n);
-            let k2 = self.eval(f, t + C2 * h, &ys, false)?;
+            let k2 = Self::eval(f, t + C2 * h, &ys, false)?;
             combine_into(&mut ys, x, h, &[(A31, &k1), (A32, &k2)], n);
-            let k3 = self.eval(f, t + C3 * h, &ys, false)?;
+            let k3 = Self::eval(f, t + C3 * h, &ys, false)?;
             combine_into(&mut ys, x, h, &[(A41, &k1), (A42, &k2), (A43, &k3)], n);
-            let k4 = self.eval(f, t + C4 * h, &ys, false)?;
+            let k4 = Self::eval(f, t + C4 * h, &ys, false)?;
             let terms = [(A51, &k1), (A52, &k2), (A53, &k3), (A54, &k4)];
             combine_into(&mut ys, x, h, &terms, n);
-            let k5 = self.eval(f, t + C5 * h, &ys, false)?;
+            let k5 = Self::eval(f, t + C5 * h, &ys, false)?;
             let terms = [(A61, &k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)];
             combine_into(&mut ys, x, h, &terms, n);
-            let k6 = self.eval(f, t + h, &ys, false)?;
+            let k6 = Self::eval(f, t + h, &ys, false)?;
             let terms = [(A71, &k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)];
             combine_into(&mut ys, x, h, &terms, n);
             let y = ys;
             let t1 = if last { t_limit } else { t + h };
-            let k7 = self.eval(f, t1, &y, true)?;
+            let k7 = Self::eval(f, t1, &y, true)?;
             // The inactive components add exactly 0 (their stages are 0); the mean stays over N.
             let mut err2 = 0.0;
             for i in 0..n {

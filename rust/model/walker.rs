@@ -1085,7 +1085,7 @@ impl HybridSystem<NX> for Walker {
         if mode.feet.iter().any(|c| matches!(c, Contact::Slide(_))) {
             NX
         } else if x[IX_TH3D] == 0.0 && self.decorator.is_still(x[IX_TH3]) {
-            let rest = mode.feet == [Contact::Stick, Contact::Stick]
+            let rest = matches!(mode.feet, [Contact::Stick, Contact::Stick])
                 && x[IX_QD..IX_QD + 4].iter().all(|v| *v == 0.0);
             if rest {
                 0
