@@ -533,7 +533,8 @@ mod tests {
 
     /// The guard values a control step starts from, kept from the last one (`memo`), are the
     /// values a fresh evaluation gives, bit for bit: the same runs with the memo forgotten
-    /// before every step end in the same states, modes and events.
+    /// before every step end in the same states, modes and events; the trigonometry kept
+    /// with it is the state's.
     #[test]
     fn guard_memo_changes_no_bit() {
         let compass = ModelOptions {
@@ -555,6 +556,7 @@ mod tests {
         for (sim, dt, push) in [(goswami, 0.02, 0.0), (ladder, 0.05, 2.0)] {
             let (mut kept, mut fresh) = (sim.clone(), sim);
             let mut reused = 0;
+            let mut angles_kept = 0;
             let mut events = 0;
             let mut steps = 0;
             for i in 0..250 {
@@ -573,6 +575,14 @@ mod tests {
                 }
                 let bits = |s: &WalkerSim| s.z.x.map(f64::to_bits);
                 assert_eq!(bits(&kept), bits(&fresh), "step {i}");
+                // The trigonometry kept with the memo is the state's own.
+                let trig = |a: Angles| (a.s.map(f64::to_bits), a.c.map(f64::to_bits));
+                assert_eq!(
+                    trig(kept.state_angles()),
+                    trig(angles(&kept.z.x)),
+                    "step {i}"
+                );
+                angles_kept += usize::from(kept.memo.aux().is_some());
                 assert_eq!(kept.z.t.to_bits(), fresh.z.t.to_bits());
                 assert!(kept.z.mode == fresh.z.mode && kept.status == fresh.status);
                 assert_eq!(kept.events, fresh.events, "step {i}");
@@ -586,6 +596,15 @@ mod tests {
                 reused * 10 >= steps * 8 && events >= 5,
                 "reused {reused} of {steps}, events {events}"
             );
+            // Single support ends its steps with the angles' trigonometry at hand; double
+            // support at rest (skipped, no evaluation) and after a projection does not.
+            if push == 0.0 {
+                assert!(angles_kept * 10 >= steps * 9, "{angles_kept} of {steps}");
+            }
+            // A state moved from outside (z is public) is not mistaken for the memo's.
+            kept.z.x[2] += 1e-3;
+            let trig = |a: Angles| (a.s.map(f64::to_bits), a.c.map(f64::to_bits));
+            assert_eq!(trig(kept.state_angles()), trig(angles(&kept.z.x)));
         }
     }
 }
