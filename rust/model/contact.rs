@@ -13,7 +13,7 @@
 //! fallback for an ill-conditioned D_ff and the tests' reference; single support on a sticking
 //! foot and the rigid arch have closed forms ([`accelerations`]).
 
-use nalgebra::{Matrix4, RowVector4, SMatrix, SVector, Vector2, Vector4, Vector5};
+use nalgebra::{Matrix4, Matrix5, RowVector4, SMatrix, SVector, Vector2, Vector4, Vector5};
 
 use super::dynamics::{coriolis, foot_bias, foot_jacobian, gravity, mass_matrix, Ground};
 use super::params::Params;
@@ -77,12 +77,18 @@ fn slope_rows(
     foot: usize,
 ) -> (RowVector4<f64>, RowVector4<f64>) {
     let j = foot_jacobian(p, a, foot);
-    let jt = ground.t[0] * j.row(0) + ground.t[1] * j.row(1);
-    let jn = ground.n[0] * j.row(0) + ground.n[1] * j.row(1);
+    let (t, n) = (&ground.t, &ground.n);
     (
-        jt.fixed_columns::<4>(0).into_owned(),
-        jn.fixed_columns::<4>(0).into_owned(),
+        RowVector4::from_fn(|_, c| t[0] * j[(0, c)] + t[1] * j[(1, c)]),
+        RowVector4::from_fn(|_, c| n[0] * j[(0, c)] + n[1] * j[(1, c)]),
     )
+}
+
+/// D_ff, the leading 4 × 4 block of the mass matrix (copied element-wise: nalgebra's
+/// `fixed_view(..).into_owned()` builds it through an iterator, 8 % of a stepladder control
+/// step, cachegrind).
+fn leading_block(d: &Matrix5<f64>) -> Matrix4<f64> {
+    Matrix4::from_fn(|i, j| d[(i, j)])
 }
 
 /// D_ff⁻¹ r and D_ff⁻¹ J_{k,axis}ᵀ of the feet's rows (k foot, axis t or n).
@@ -267,7 +273,7 @@ fn solve_kkt_dense(
         };
     }
     Some(ContactSolution {
-        qdd_f: z.fixed_rows::<4>(0).into_owned(),
+        qdd_f: Vector4::new(z[0], z[1], z[2], z[3]),
         lambda,
     })
 }
@@ -466,7 +472,7 @@ pub fn accelerations_kkt(
         let bias = foot_bias(p, ang, qd, k);
         [-ground.t.dot(&bias), -ground.n.dot(&bias)]
     });
-    let d_ff = d.fixed_view::<4, 4>(0, 0).into_owned();
+    let d_ff = leading_block(&d);
     let on = feet.map(Contact::on_ground);
     let sol = KktSystem::new(d_ff, both_rows(p, ground, ang), p.mu, r, b, on).solve(feet)?;
     let mut qdd = Vector5::zeros();
@@ -505,7 +511,7 @@ pub fn impulse_system(
     let gen = j_hip.transpose() * hip_impulse;
     let r = Vector4::from_fn(|i, _| gen[i]);
     let rows = both_rows(p, ground, ang);
-    let qd_f = qd_minus.fixed_rows::<4>(0).into_owned();
+    let qd_f = Vector4::new(qd_minus[0], qd_minus[1], qd_minus[2], qd_minus[3]);
     let b = [0, 1].map(|k| {
         [
             -rows[k][0].dot(&qd_f.transpose()),
@@ -513,7 +519,7 @@ pub fn impulse_system(
         ]
     });
     let d = mass_matrix(p, ang);
-    let d_ff = d.fixed_view::<4, 4>(0, 0).into_owned();
+    let d_ff = leading_block(&d);
     KktSystem::new(d_ff, rows, p.mu, r, b, feet_may_stay)
 }
 
@@ -564,7 +570,7 @@ mod tests {
                 let q = Vector5::new(r(), r(), 0.8 * r(), 0.8 * r(), r());
                 let ang = Angles::of(&q);
                 let d = mass_matrix(&p, &ang);
-                let d_ff = d.fixed_view::<4, 4>(0, 0).into_owned();
+                let d_ff = leading_block(&d);
                 let rhs_r = Vector4::new(r(), r(), r(), r()) * 50.0;
                 let b = [[r(), r()], [r(), r()]];
                 let rows = both_rows(&p, &gr, &ang);
