@@ -118,6 +118,7 @@ pub struct KktSystem {
 impl KktSystem {
     /// `rows[k]` = (J_t, J_n) of foot k, `b[k]` its right-hand sides (t, n), `r` the first
     /// block's; `feet_may_touch`: the feet any later contact set may hold on the ground.
+    #[inline]
     pub fn new(
         d_ff: Matrix4<f64>,
         rows: [[RowVector4<f64>; 2]; 2],
@@ -159,6 +160,7 @@ impl KktSystem {
     }
 
     /// The solution for contact states `feet`. `None`: singular.
+    #[inline]
     pub fn solve(&self, feet: [Contact; 2]) -> Option<ContactSolution> {
         debug_assert!((0..2).all(|k| self.prepared[k] || !feet[k].on_ground()));
         let Some((a0, y)) = &self.schur else {
