@@ -910,7 +910,8 @@ impl Walker {
         // back on the ground lifts the mechanism by up to that depth. The energy of that
         // projection (≤ M g sink_depth, 3e-8 J on the stepladder) is booked with the event's
         // loss: unbooked, it broke the ledger identity by that much per grazing touchdown.
-        loss += unprojected - (self.kinetic(&x_new) + potential_energy(p, &q_of(&x_new)));
+        let ke_plus = self.kinetic(&x_new);
+        loss += unprojected - (ke_plus + potential_energy(p, &q_of(&x_new)));
         // The feet that stay have zero normal velocity: acceleration-level complementarity.
         let Some(settled) = self.resolve_contacts(new_mode.feet, t, &x_new, None) else {
             return Err(Box::new((Failure::Painleve, fail_event)));
@@ -940,7 +941,7 @@ impl Walker {
             feet_after: new_mode.feet,
             impulse: sol.lambda,
             ke_minus,
-            ke_plus: kinetic_energy(p, &q_of(&x_new), &qd_of(&x_new)),
+            ke_plus,
             work_hip: hip_impulse.dot(&v_hip_mean),
             drive_impulse,
             drive_work: drive_impulse * x[IX_TH3D],
@@ -1001,9 +1002,10 @@ impl Walker {
         self.project(&new_mode, t, &mut x_new);
         // Pinning a foot that stopped at s·v_t = −SLIP_REVERSAL_SPEED shifts the mechanism's
         // velocity by that much: ~1e-8 J on the stepladder, booked like an impact's.
-        let energy = |x: &[f64; NX]| self.kinetic(x) + potential_energy(&self.params, &q_of(x));
-        event.loss = energy(x) - energy(&x_new);
-        event.ke_plus = self.kinetic(&x_new);
+        let ke_plus = self.kinetic(&x_new);
+        let v = |x: &[f64; NX]| potential_energy(&self.params, &q_of(x));
+        event.loss = (ke + v(x)) - (ke_plus + v(&x_new));
+        event.ke_plus = ke_plus;
         Jump::Continue {
             x: x_new,
             mode: new_mode,
