@@ -175,7 +175,8 @@ def training_table(runs: list[dict]) -> str:
     return ("Training: SB3 PPO with the default training config (`training/configs/"
             "default.toml`: PPO hyperparameters, VecNormalize, threads), built as "
             "`training.train` builds it; first row its env (the target: env share ≤ 0.05), "
-            "second row the same on CompassGait-v0\n\n"
+            "second row the same with the env on 2 threads (a lone run: learner and env "
+            "alternate), third row the config on CompassGait-v0\n\n"
             + _table(["env", "options", "num_envs", "env-steps", "wall [s]", "env-steps/s",
                       "env time [s]", "env share of wall", "torch / env threads"], body))
 
@@ -303,7 +304,8 @@ def main(argv: list[str] | None = None) -> None:
     lap("work-precision")
     # PPO iterations of the default config (16 envs × 128 steps, 10 epochs each).
     iters = 2 if args.quick else 8
-    train = [training.measure(iters), training.measure(iters, "CompassGait-v0")]
+    train = [training.measure(iters), training.measure(iters, env_threads=2),
+             training.measure(iters, "CompassGait-v0")]
     lap("PPO training")
 
     ref = next(r for r in rows if r["path"] == "scipy_reference")

@@ -5,8 +5,9 @@ hyperparameters, VecNormalize and torch threads), built by ``training.train``'s 
 ``make_training_env`` and ``build_ppo``, so the env time is what the main job's runs report:
 the raw VecEnv's ``reset``/``step_async``/``step_wait`` (the Rust batch and the per-env info
 dicts); everything else (policy forward passes, VecMonitor, VecNormalize, buffer, gradient
-updates) is the learner's. A second row runs the same config on ``CompassGait-v0`` (a
-lighter env: one 0.05 s swing per step) for comparison.
+updates) is the learner's. A second row gives the env 2 threads (a lone run on this 2-core
+machine); a third runs the default config on ``CompassGait-v0`` (a lighter env: one 0.05 s
+swing per step) for comparison.
 """
 
 from __future__ import annotations
@@ -16,9 +17,12 @@ import time
 from typing import Any
 
 
-def measure(iterations: int, env_id: str | None = None) -> dict[str, Any]:
+def measure(iterations: int, env_id: str | None = None,
+            env_threads: int | None = None) -> dict[str, Any]:
     """`iterations` PPO rollouts + updates of the default config; with `env_id`, on that env
-    at its own defaults (the config's env options belong to its env)."""
+    at its own defaults (the config's env options belong to its env); with `env_threads`,
+    the Rust batch on that many threads (the learner and the env alternate, so a lone run
+    can give the env both cores; the search runs two at once and keeps one each)."""
     import torch
 
     from training.config import DEFAULT_CONFIG, load
@@ -27,6 +31,8 @@ def measure(iterations: int, env_id: str | None = None) -> dict[str, Any]:
     cfg = load(DEFAULT_CONFIG)
     if env_id is not None:
         cfg.env = dataclasses.replace(cfg.env, id=env_id, options={})
+    if env_threads is not None:
+        cfg.run = dataclasses.replace(cfg.run, env_threads=env_threads)
     torch.set_num_threads(cfg.run.torch_threads)
     venv, timer = make_training_env(cfg)
     model = build_ppo(cfg, venv)
