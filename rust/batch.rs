@@ -5,109 +5,23 @@
 //! the caller and each env's event list keeps its capacity.
 
 use nalgebra::{Vector2, Vector4};
-use rayon::prelude::*;
 
 use crate::model::walker::EventKind;
 use crate::sim::WalkerSim;
 use crate::task::{ConfigError, StepOut, TaskConfig, TaskEnv, OBS_DIM};
-
-/// How a batch step is split over the pool, from the measured cost per env of the previous
-/// steps. Envs cost from ~0.5 µs (compass walking) to ~15 µs (stepladder sliding) per control
-/// step, so a fixed split either wakes the pool for too little work (at N = 1 on 2 threads
-/// 18.6 µs per step against 2.1 µs on the caller's, measured) or leaves a core idle (16
-/// stepladder envs, ~200 µs, in one chunk). The split never changes a result: work is divided
-/// by env, never across one.
-#[derive(Clone, Copy, Debug)]
-struct Schedule {
-    /// Estimated single-thread cost of one env's step [ns] (running mean of the last steps).
-    ns_per_env: f64,
-}
-
-/// Below this much work per step [ns] the caller's thread runs it alone: the pool's wake-up
-/// costs ~16 µs, and the envs' costs are uneven (one sliding env can cost 30 µs, one at rest
-/// 1 µs), so halving less than this gains little.
-const PARALLEL_MIN_NS: f64 = 100_000.0;
-
-/// Work per rayon task [ns]: small enough to balance 2 cores, large enough to amortize
-/// scheduling; at most [`CHUNK`] envs.
-const TASK_NS: f64 = 16_000.0;
-
-impl Schedule {
-    fn new() -> Self {
-        // Until measured: a compass env's cost (16-env chunks from N > 50).
-        Self { ns_per_env: 1000.0 }
-    }
-
-    /// Envs per task, `None`: run on the caller's thread.
-    fn chunk(&self, pool: &rayon::ThreadPool, num_envs: usize) -> Option<usize> {
-        let threads = pool.current_num_threads();
-        if threads == 1 || self.ns_per_env * num_envs as f64 <= PARALLEL_MIN_NS {
-            return None;
-        }
-        let by_cost = (TASK_NS / self.ns_per_env).clamp(1.0, CHUNK as f64) as usize;
-        // At least two tasks per thread, so that work stealing can even out the envs' costs.
-        Some(by_cost.min(num_envs.div_ceil(2 * threads)).max(1))
-    }
-
-    /// Records a step of `num_envs` envs that took `elapsed` on `threads` threads.
-    fn record(&mut self, elapsed: std::time::Duration, num_envs: usize, threads: usize) {
-        let v = elapsed.as_nanos() as f64 * threads as f64 / num_envs.max(1) as f64;
-        self.ns_per_env = 0.5 * (self.ns_per_env + v);
-    }
-
-    /// Runs `work` sequentially or on the pool with the chunk size chosen, and records it.
-    fn run(
-        &mut self,
-        pool: &rayon::ThreadPool,
-        num_envs: usize,
-        work: impl FnOnce(Option<usize>) + Send,
-    ) {
-        let chunk = self.chunk(pool, num_envs);
-        let t0 = std::time::Instant::now();
-        match chunk {
-            None => work(None),
-            Some(_) => pool.install(|| work(chunk)),
-        }
-        let threads = if chunk.is_some() {
-            pool.current_num_threads()
-        } else {
-            1
-        };
-        self.record(t0.elapsed(), num_envs, threads);
-    }
-}
-
-/// One chunk of a batch step: envs, their actions, observations and step outputs.
-type Chunk<'a> = (
-    ((&'a mut [TaskEnv], &'a [f64]), &'a mut [f32]),
-    &'a mut [StepOut],
-);
-
-/// A rayon pool with an explicit thread count (None: one per core).
-pub fn thread_pool(num_threads: Option<usize>) -> rayon::ThreadPool {
-    let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = num_threads {
-        b = b.num_threads(n.max(1));
-    }
-    b.build().expect("rayon thread pool")
-}
-
-/// Most envs per rayon task, and the sequential loop's block.
-const CHUNK: usize = 16;
+use crate::workers::{Shared, Workers};
 
 /// Task-independent batch of simulated walkers (the Python `Simulator`).
 pub struct SimBatch {
     pub sims: Vec<WalkerSim>,
-    pool: rayon::ThreadPool,
-    schedule: Schedule,
+    workers: Workers,
 }
 
 impl SimBatch {
     pub fn new(sims: Vec<WalkerSim>, num_threads: Option<usize>) -> Self {
         Self {
             sims,
-            pool: thread_pool(num_threads),
-            schedule: Schedule::new(),
+            workers: Workers::new(num_threads),
         }
     }
 
@@ -119,20 +33,17 @@ impl SimBatch {
     /// Advances every env by at most `duration` seconds; with `until`, each env stops right
     /// after its first event of that kind (e.g. decide at each touchdown).
     pub fn advance_until(&mut self, duration: f64, until: Option<EventKind>) {
-        let sims = &mut self.sims;
-        let chunk = |chunk: &mut [WalkerSim]| {
-            for s in chunk {
+        let n = self.sims.len();
+        let sims = Shared::new(&mut self.sims);
+        self.workers.for_each_chunk(n, |r| {
+            // SAFETY: `for_each_chunk` hands out disjoint ranges, each once.
+            for s in unsafe { sims.range(r) } {
                 s.clear_events();
                 match until {
                     None => s.advance(duration),
                     Some(kind) => s.advance_until(duration, |e| e.kind == kind),
                 };
             }
-        };
-        let n = sims.len();
-        self.schedule.run(&self.pool, n, |split| match split {
-            None => sims.chunks_mut(CHUNK).for_each(chunk),
-            Some(c) => sims.par_chunks_mut(c).for_each(chunk),
         });
     }
 
@@ -150,8 +61,7 @@ pub struct TaskBatch {
     pub cfg: TaskConfig,
     pub envs: Vec<TaskEnv>,
     compass_start: Option<Vector4<f64>>,
-    pool: rayon::ThreadPool,
-    schedule: Schedule,
+    workers: Workers,
 }
 
 impl TaskBatch {
@@ -183,8 +93,7 @@ impl TaskBatch {
             cfg,
             envs,
             compass_start,
-            pool: thread_pool(num_threads),
-            schedule: Schedule::new(),
+            workers: Workers::new(num_threads),
         };
         let mut obs = vec![0.0f32; num_envs * OBS_DIM];
         b.reset(None, None, &mut obs);
@@ -223,27 +132,27 @@ impl TaskBatch {
     pub fn step(&mut self, actions: &[f64], obs: &mut [f32], out: &mut [StepOut]) {
         let act_dim = self.cfg.act_dim();
         let cfg = &self.cfg;
-        let envs = &mut self.envs;
-        let chunk = |(((envs, acts), obs), outs): Chunk<'_>| {
+        let n = self.envs.len();
+        let (envs, obs, out) = (
+            Shared::new(&mut self.envs),
+            Shared::new(obs),
+            Shared::new(out),
+        );
+        self.workers.for_each_chunk(n, |r| {
+            // SAFETY: `for_each_chunk` hands out disjoint ranges of envs, each once, and the
+            // rows of obs and out follow them.
+            let (envs, obs, outs) = unsafe {
+                (
+                    envs.range(r.clone()),
+                    obs.range(r.start * OBS_DIM..r.end * OBS_DIM),
+                    out.range(r.clone()),
+                )
+            };
+            let acts = &actions[r.start * act_dim..r.end * act_dim];
             for (k, env) in envs.iter_mut().enumerate() {
                 let act = &acts[k * act_dim..(k + 1) * act_dim];
                 outs[k] = env.step_observe(cfg, act, &mut obs[k * OBS_DIM..(k + 1) * OBS_DIM]);
             }
-        };
-        let n = envs.len();
-        self.schedule.run(&self.pool, n, |split| match split {
-            None => envs
-                .chunks_mut(CHUNK)
-                .zip(actions.chunks(CHUNK * act_dim))
-                .zip(obs.chunks_mut(CHUNK * OBS_DIM))
-                .zip(out.chunks_mut(CHUNK))
-                .for_each(chunk),
-            Some(c) => envs
-                .par_chunks_mut(c)
-                .zip(actions.par_chunks(c * act_dim))
-                .zip(obs.par_chunks_mut(c * OBS_DIM))
-                .zip(out.par_chunks_mut(c))
-                .for_each(chunk),
         });
     }
 }
@@ -255,27 +164,7 @@ mod tests {
     use crate::model::walker::{Gait, ModelOptions};
     use crate::task::Init;
 
-    #[test]
-    fn schedule_splits_by_measured_cost() {
-        let two = thread_pool(Some(2));
-        let one = thread_pool(Some(1));
-        let at = |ns| Schedule { ns_per_env: ns };
-        // Compass-cheap envs: 16 stay on the caller's thread, 1024 go in 16-env tasks.
-        assert_eq!(at(600.0).chunk(&two, 16), None);
-        assert_eq!(at(600.0).chunk(&two, 1024), Some(CHUNK));
-        // Stepladder-expensive envs: 16 are split, one env per task; one env never is.
-        assert_eq!(at(14_000.0).chunk(&two, 16), Some(1));
-        assert_eq!(at(14_000.0).chunk(&two, 1), None);
-        assert_eq!(at(4_000.0).chunk(&two, 64), Some(4));
-        // At least two tasks per thread.
-        assert_eq!(at(2_000.0).chunk(&two, 60), Some(8));
-        assert_eq!(at(1e6).chunk(&one, 1024), None);
-        let mut s = at(1000.0);
-        s.record(std::time::Duration::from_micros(100), 10, 2);
-        assert_eq!(s.ns_per_env, 0.5 * (1000.0 + 20_000.0));
-    }
-
-    /// The split is the schedule's only output: forcing every env into its own task or all
+    /// The split is the workers' only output: forcing every env into its own task or all
     /// onto the caller's thread gives the same bits.
     #[test]
     fn any_split_gives_the_same_bits() {
@@ -289,7 +178,7 @@ mod tests {
             control_dt: 0.05,
             ..TaskConfig::default()
         };
-        let n = 40;
+        let n = 80;
         let run = |ns_per_env: f64| {
             let mut b = TaskBatch::new(cfg, n, 3, Some(2)).unwrap();
             let mut obs = vec![0.0f32; n * OBS_DIM];
@@ -299,13 +188,13 @@ mod tests {
                 .collect();
             let mut trace = Vec::new();
             for _ in 0..60 {
-                b.schedule.ns_per_env = ns_per_env;
+                b.workers.set_cost_estimate(ns_per_env);
                 b.step(&actions, &mut obs, &mut out);
                 trace.extend(obs.iter().map(|v| u64::from(v.to_bits())));
                 trace.extend(out.iter().map(|o| o.reward.to_bits()));
                 b.reset_terminated(&out, &mut obs);
             }
-            (b.schedule.chunk(&b.pool, n), trace)
+            (b.workers.chunk_for(n), trace)
         };
         let (split_all, all) = run(1e9);
         let (split_none, none) = run(1.0);

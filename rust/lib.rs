@@ -3,7 +3,7 @@
 //!
 //! Layers, bottom up: [`hybrid`] (generic hybrid core), [`model`] (the walker), [`sim`] (one
 //! simulated walker with its bookkeeping), [`poincare`] (step-to-step maps), [`task`] (the RL
-//! task), [`batch`] (N environments in parallel). Python bindings live in `py.rs` behind the
+//! task), [`batch`] (N environments in parallel, on [`workers`]). Python bindings live in `py.rs` behind the
 //! `python` feature.
 
 // Index loops mirror the component-wise equations of MODEL.md; iterator chains would hide them.
@@ -17,6 +17,7 @@ pub mod rng;
 pub mod sim;
 pub mod snapshot;
 pub mod task;
+pub mod workers;
 
 #[cfg(feature = "python")]
 mod py;

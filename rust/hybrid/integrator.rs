@@ -479,9 +479,7 @@ impl Integrator {
                     self.h_next = (h * fac).min(h_max);
                 }
                 if N <= FSAL_MAX {
-                    // (Built only when absent: an eager empty cache was a 256-byte memset per
-                    // step.)
-                    let c = self.fsal.get_or_insert_with(|| Fsal {
+                    let c = self.fsal.get_or_insert(Fsal {
                         t: t1,
                         x: [0.0; FSAL_MAX],
                         k: [0.0; FSAL_MAX],

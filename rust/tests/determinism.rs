@@ -6,8 +6,9 @@ use stepladder_env::model::params::Params;
 use stepladder_env::rng::Rng;
 use stepladder_env::task::{Actuation, StepOut, TaskConfig, OBS_DIM};
 
-/// 48 envs: three rayon chunks of 16, so two threads really split the work.
-const N: usize = 48;
+/// 96 envs: above `workers`' smallest parallel batch (64), so two threads really split the
+/// stepladder tasks' work (the compass task's ~50 µs per step stays on the caller).
+const N: usize = 96;
 const STEPS: usize = 200;
 const SEED: u64 = 7;
 
