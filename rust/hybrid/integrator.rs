@@ -19,15 +19,15 @@ pub enum Method {
 }
 
 /// The default, chosen by the work–precision benchmark (`python -m benchmarks.run`, section 2;
-/// compass gait from the Goswami point, errors against rtol 1e-12, 2026-12-12 15:31 UTC): with
-/// h_max = 0.02 s every rtol from 1e-4 to 1e-8 costs about the same (1.10–1.14 µs per 0.05 s
+/// compass gait from the Goswami point, errors against rtol 1e-12, 2026-12-12 17:30 UTC): with
+/// h_max = 0.02 s every rtol from 1e-4 to 1e-8 costs about the same (1.06–1.11 µs per 0.05 s
 /// control step; h_max sets the step) and meets the target accuracy (state 1.4e-8 at 1 s,
 /// touchdown times 1.1e-8 s against 1e-6 and 1e-7 s); rtol 1e-8 is kept because the energy
-/// ledger's identity then holds to ~1e-8 (issue 2); rtol 1e-9 costs 1.45×. rk4 needs h = 0.01
-/// to meet the target (1.50 µs); h_max = 0.05 misses it below rtol 1e-8. For the batched
-/// control step at control_dt = 0.02 s rtol 1e-6 is 8–18 % cheaper (fewer rejected steps:
-/// 515–528 vs 571–643 µs per 1024 envs on 1 thread in four criterion `task_step_1024` runs)
-/// at the same accuracy there.
+/// ledger's identity then holds to ~1e-8 (issue 2); rtol 1e-9 costs 1.46×. rk4 needs h = 0.01
+/// to meet the target (1.47 µs); h_max = 0.05 misses it below rtol 1e-8. For the batched
+/// control step at control_dt = 0.02 s rtol 1e-6 is 5–14 % cheaper (fewer rejected steps:
+/// 493–526 vs 555–576 µs per 1024 envs on 1 thread in three criterion `task_step_1024` runs,
+/// 16:52–17:37 UTC) at the same accuracy there.
 impl Default for Method {
     fn default() -> Self {
         Method::Dopri5 {
