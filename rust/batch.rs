@@ -187,19 +187,21 @@ mod tests {
                 .map(|i| 0.3 * ((i * 7919) % 13) as f64 / 13.0 - 0.15)
                 .collect();
             let mut trace = Vec::new();
+            let mut splits = Vec::new();
             for _ in 0..60 {
                 b.workers.set_cost_estimate(ns_per_env);
+                splits.push(b.workers.chunk_for(n));
                 b.step(&actions, &mut obs, &mut out);
                 trace.extend(obs.iter().map(|v| u64::from(v.to_bits())));
                 trace.extend(out.iter().map(|o| o.reward.to_bits()));
                 b.reset_terminated(&out, &mut obs);
             }
-            (b.workers.chunk_for(n), trace)
+            (splits, trace)
         };
         let (split_all, all) = run(1e9);
         let (split_none, none) = run(1.0);
-        assert_eq!(split_none, None);
-        assert!(split_all.is_some());
+        assert!(split_none.iter().all(Option::is_none));
+        assert!(split_all.iter().all(|c| *c == Some(1)));
         assert!(all == none);
     }
 }
