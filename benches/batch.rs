@@ -16,24 +16,17 @@ use criterion::{criterion_group, criterion_main, Criterion, SamplingMode, Throug
 use stepladder_env::batch::TaskBatch;
 use stepladder_env::hybrid::integrator::Method;
 use stepladder_env::model::params::Params;
-use stepladder_env::model::walker::{Gait, ModelOptions};
-use stepladder_env::task::{Actuation, Init, StepOut, TaskConfig, OBS_DIM};
+use stepladder_env::task::{Actuation, StepOut, TaskConfig, OBS_DIM};
 
 const N: usize = 1024;
 const DT: f64 = 0.02;
 
 fn compass_config(method: Method) -> TaskConfig {
     TaskConfig {
-        params: Params::goswami(),
-        model: ModelOptions {
-            gait: Gait::Compass,
-            ..ModelOptions::default()
-        },
         method,
-        init: Init::Goswami,
         control_dt: DT,
         reset_noise: 0.0,
-        ..TaskConfig::default()
+        ..TaskConfig::goswami_compass()
     }
 }
 
@@ -83,15 +76,7 @@ fn bench_task(c: &mut Criterion) {
 /// The registered tasks as `benchmarks/` drives them: CompassGait-v0 (zero action, walks),
 /// StepladderImpulse-v0 and StepladderDecorator-v0 (small random actions, |a| <= 0.1).
 fn throughput_scenarios() -> [(&'static str, TaskConfig, f64); 3] {
-    let compass = TaskConfig {
-        params: Params::goswami(),
-        model: ModelOptions {
-            gait: Gait::Compass,
-            ..ModelOptions::default()
-        },
-        init: Init::Goswami,
-        ..TaskConfig::default()
-    };
+    let compass = TaskConfig::goswami_compass();
     let impulse = TaskConfig::default();
     let decorator = TaskConfig {
         params: Params::stepladder(),

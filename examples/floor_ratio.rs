@@ -11,9 +11,7 @@ use std::time::Instant;
 
 use stepladder_env::batch::TaskBatch;
 use stepladder_env::hybrid::integrator::Method;
-use stepladder_env::model::params::Params;
-use stepladder_env::model::walker::{Gait, ModelOptions};
-use stepladder_env::task::{Init, StepOut, TaskConfig, OBS_DIM};
+use stepladder_env::task::{StepOut, TaskConfig, OBS_DIM};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -22,20 +20,14 @@ fn main() {
     let rtol: f64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1e-6);
     let n = 1024;
     let cfg = TaskConfig {
-        params: Params::goswami(),
-        model: ModelOptions {
-            gait: Gait::Compass,
-            ..ModelOptions::default()
-        },
         method: Method::Dopri5 {
             rtol,
             atol: 0.1 * rtol,
             h_max: 0.02,
         },
-        init: Init::Goswami,
         control_dt: 0.02,
         reset_noise: 0.0,
-        ..TaskConfig::default()
+        ..TaskConfig::goswami_compass()
     };
     let mut batch = TaskBatch::new(cfg, n, 0, Some(1)).expect("valid config");
     let actions = vec![0.0; n * cfg.act_dim()];

@@ -5,9 +5,8 @@
 use stepladder_env::batch::TaskBatch;
 use stepladder_env::hybrid::integrator::Method;
 use stepladder_env::model::params::Params;
-use stepladder_env::model::walker::{Gait, ModelOptions};
 use stepladder_env::rng::Rng;
-use stepladder_env::task::{Actuation, Init, StepOut, TaskConfig, OBS_DIM};
+use stepladder_env::task::{Actuation, StepOut, TaskConfig, OBS_DIM};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -39,15 +38,9 @@ fn main() {
         ),
         _ => (
             TaskConfig {
-                params: Params::goswami(),
-                model: ModelOptions {
-                    gait: Gait::Compass,
-                    ..ModelOptions::default()
-                },
-                init: Init::Goswami,
                 control_dt: 0.02,
                 reset_noise: 0.0,
-                ..TaskConfig::default()
+                ..TaskConfig::goswami_compass()
             },
             0.0,
         ),

@@ -160,23 +160,14 @@ impl TaskBatch {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::params::Params;
-    use crate::model::walker::{Gait, ModelOptions};
-    use crate::task::Init;
 
     /// The split is the workers' only output: forcing every env into its own task or all
     /// onto the caller's thread gives the same bits.
     #[test]
     fn any_split_gives_the_same_bits() {
         let cfg = TaskConfig {
-            params: Params::goswami(),
-            model: ModelOptions {
-                gait: Gait::Compass,
-                ..ModelOptions::default()
-            },
-            init: Init::Goswami,
             control_dt: 0.05,
-            ..TaskConfig::default()
+            ..TaskConfig::goswami_compass()
         };
         let n = 80;
         let run = |ns_per_env: f64| {

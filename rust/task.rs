@@ -145,6 +145,22 @@ impl Default for TaskConfig {
     }
 }
 
+impl TaskConfig {
+    /// The passive compass walker's task (CompassGait-v0's model): Goswami's parameters, the
+    /// compass gait, each episode starting on its period-one cycle; the rest the defaults.
+    pub fn goswami_compass() -> Self {
+        Self {
+            params: Params::goswami(),
+            model: ModelOptions {
+                gait: Gait::Compass,
+                ..ModelOptions::default()
+            },
+            init: Init::Goswami,
+            ..Self::default()
+        }
+    }
+}
+
 pub const OBS_DIM: usize = 14;
 
 /// Names of the observation entries (units in the Python docs).
@@ -664,15 +680,9 @@ mod tests {
     #[test]
     fn touchdown_decisions_step_once_per_gait_step() {
         let cfg = TaskConfig {
-            params: Params::goswami(),
-            model: ModelOptions {
-                gait: Gait::Compass,
-                ..ModelOptions::default()
-            },
-            init: Init::Goswami,
             reset_noise: 0.0,
             decision: Decision::Touchdown,
-            ..TaskConfig::default()
+            ..TaskConfig::goswami_compass()
         };
         let start = cfg.compass_start();
         let mut env = TaskEnv::new(&cfg, 0);
