@@ -220,7 +220,9 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
                     };
                     sys.guard_values(&z.mode, &guards, z.t, &z.x, aux, &mut g0[..n]);
                 }
-                end_aux = if unchanged || flow_kept {
+                // The step's by-products describe the state now if nothing moved, or if
+                // the flow there is the same (`after_step`'s report).
+                end_aux = if (unchanged && mode_before == z.mode) || flow_kept {
                     aux.copied()
                 } else {
                     None

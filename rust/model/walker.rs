@@ -1241,7 +1241,9 @@ impl HybridSystem<NX> for Walker {
         // Arm the touchdown guard of a foot that is off and has risen above arm_height (the
         // heights are needed only while some foot waits to be armed).
         if (0..2).any(|k| mode.feet[k] == Contact::Off && !mode.armed[k]) {
-            let same_angles = [2, 3, IX_TH3].iter().all(|&i| x[i] == before[i]);
+            let same_angles = [2, 3, IX_TH3]
+                .iter()
+                .all(|&i| x[i].to_bits() == before[i].to_bits());
             let (h_a, h_b, _, _) = match aux {
                 Some((_, ang)) if same_angles => self.heights_at(x, ang),
                 _ => self.heights(x),
