@@ -24,21 +24,47 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     reduced_sin_cos(x)
 }
 
-/// Cody–Waite reduction x = k π/2 + (y0 + y1), then fdlibm's kernels and the quadrant of k.
 // fdlibm's constants as it publishes them (21 digits, each rounds to the intended double).
+const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
+/// π/2 = PIO2_1 + PIO2_1T, PIO2_1 with 33 significant bits: k · PIO2_1 is exact for |k| < 2^20.
 #[allow(clippy::excessive_precision)]
+const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
+#[allow(clippy::excessive_precision)]
+const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
+/// 1.5 · 2^52: adding and subtracting it rounds to the nearest integer.
+const TO_INT: f64 = 6_755_399_441_055_744.0;
+
+/// Cody–Waite reduction x = k π/2 + (y0 + y1), then fdlibm's kernels and the quadrant of k.
 #[inline(always)]
 fn reduced_sin_cos(x: f64) -> (f64, f64) {
-    const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
-    // π/2 = PIO2_1 + PIO2_1T, PIO2_1 with 33 significant bits: k · PIO2_1 is exact for |k| < 2^20.
-    const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
-    const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
-    const TO_INT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52: round to nearest integer
-                                                 // |x| ≤ π/4 (a walker's leg angles, nearly always): k = 0, y0 = x, y1 = 0 exactly, so the
-                                                 // kernels directly give the same bits without the reduction's dependent chain.
+    // |x| ≤ π/4 (a walker's leg angles, nearly always): k = 0, y0 = x, y1 = 0 exactly, so the
+    // kernels directly give the same bits without the reduction's dependent chain.
     if x.abs() <= std::f64::consts::FRAC_PI_4 {
         return (kernel_sin(x, 0.0), kernel_cos(x, 0.0));
     }
+    // k = ±1 (a wide stance: |θ| up to 3π/4): k · PIO2_1 and k · PIO2_1T are exact and the
+    // quadrant is known, so the same bits come without rounding k or selecting by it (was 2×
+    // the short path's cost; the stepladder's 0.8 rad stance lives here). Strict bounds on
+    // x · 2/π keep the ties, which round to even k, on the general path.
+    let q = x * INV_PIO2;
+    if q > 0.5 && q < 1.5 {
+        let r = x - PIO2_1;
+        let y0 = r - PIO2_1T;
+        let y1 = (r - y0) - PIO2_1T;
+        return (kernel_cos(y0, y1), -kernel_sin(y0, y1));
+    }
+    if q < -0.5 && q > -1.5 {
+        let r = x - -PIO2_1;
+        let y0 = r - -PIO2_1T;
+        let y1 = (r - y0) - -PIO2_1T;
+        return (-kernel_cos(y0, y1), kernel_sin(y0, y1));
+    }
+    general_reduced_sin_cos(x)
+}
+
+/// The reduction for any k (see [`reduced_sin_cos`]).
+#[inline(always)]
+fn general_reduced_sin_cos(x: f64) -> (f64, f64) {
     let k = (x * INV_PIO2 + TO_INT) - TO_INT;
     let r = x - k * PIO2_1;
     let w = k * PIO2_1T;
@@ -144,6 +170,7 @@ impl Angles {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::FRAC_PI_4;
 
     fn ulp(v: f64) -> f64 {
         let a = v.abs();
@@ -209,6 +236,47 @@ mod tests {
                 "{x}"
             );
         }
+    }
+
+    /// The k = ±1 shortcut gives the general reduction's bits, on a grid over
+    /// π/4 < |x| < 3π/4 and at the ulps around the bounds (where x · 2/π ties).
+    #[test]
+    fn quarter_turn_path_is_the_reduced_path() {
+        let mut xs: Vec<f64> = (0..=20_000)
+            .map(|i| 0.7 + 1.8 * f64::from(i) / 20_000.0)
+            .collect();
+        for edge in [
+            std::f64::consts::FRAC_PI_4,
+            3.0 * std::f64::consts::FRAC_PI_4,
+        ] {
+            let mut v = edge;
+            for _ in 0..64 {
+                v = f64::from_bits(v.to_bits() - 1);
+            }
+            for _ in 0..128 {
+                xs.push(v);
+                v = f64::from_bits(v.to_bits() + 1);
+            }
+        }
+        let mut shortcut = 0;
+        for &x in &xs {
+            for x in [x, -x] {
+                let q = x * INV_PIO2;
+                shortcut += usize::from(q.abs() > 0.5 && q.abs() < 1.5 && x.abs() > FRAC_PI_4);
+                let (s, c) = sin_cos(x);
+                let (s0, c0) = if x.abs() <= FRAC_PI_4 {
+                    (kernel_sin(x, 0.0), kernel_cos(x, 0.0))
+                } else {
+                    general_reduced_sin_cos(x)
+                };
+                assert_eq!(
+                    (s.to_bits(), c.to_bits()),
+                    (s0.to_bits(), c0.to_bits()),
+                    "{x:e}"
+                );
+            }
+        }
+        assert!(shortcut > 20_000, "{shortcut}");
     }
 
     #[test]
