@@ -336,10 +336,23 @@ impl Cholesky4 {
 }
 
 /// Solves the leading m × m block of G λ = rhs in place (rhs becomes λ) by Gaussian
-/// elimination with partial pivoting. `None`: a zero pivot (singular).
+/// elimination with partial pivoting. `None`: a zero pivot (singular). Dispatched to a
+/// compile-time size (the same operations in the same order: unrolled, without bounds
+/// checks; with a runtime m it was ~11 % of a stepladder training step, cachegrind).
 fn solve_small(g: &mut [[f64; 4]; 4], rhs: &mut [f64; 4], m: usize) -> Option<()> {
-    for col in 0..m {
-        let piv = (col..m)
+    match m {
+        0 => Some(()),
+        1 => solve_small_n::<1>(g, rhs),
+        2 => solve_small_n::<2>(g, rhs),
+        3 => solve_small_n::<3>(g, rhs),
+        _ => solve_small_n::<4>(g, rhs),
+    }
+}
+
+#[inline(always)]
+fn solve_small_n<const M: usize>(g: &mut [[f64; 4]; 4], rhs: &mut [f64; 4]) -> Option<()> {
+    for col in 0..M {
+        let piv = (col..M)
             .max_by(|&a, &b| g[a][col].abs().total_cmp(&g[b][col].abs()))
             .unwrap_or(col);
         if g[piv][col] == 0.0 || !g[piv][col].is_finite() {
@@ -347,17 +360,17 @@ fn solve_small(g: &mut [[f64; 4]; 4], rhs: &mut [f64; 4], m: usize) -> Option<()
         }
         g.swap(col, piv);
         rhs.swap(col, piv);
-        for row in col + 1..m {
+        for row in col + 1..M {
             let f = g[row][col] / g[col][col];
-            for c in col..m {
+            for c in col..M {
                 g[row][c] -= f * g[col][c];
             }
             rhs[row] -= f * rhs[col];
         }
     }
-    for row in (0..m).rev() {
+    for row in (0..M).rev() {
         let mut v = rhs[row];
-        for c in row + 1..m {
+        for c in row + 1..M {
             v -= g[row][c] * rhs[c];
         }
         rhs[row] = v / g[row][row];
