@@ -159,6 +159,23 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
+/// Largest growth of the DOPRI5 step size from one accepted step to the next.
+const FAC_MAX: f64 = 5.0;
+
+/// The step from t of size h, or stretched to land exactly on t_limit when h is within 10 % of
+/// the remainder, rather than leave a sliver for the next step (measured: without this a
+/// control step of h_max took 1.6 steps, 11.4 flow evaluations, on average). Returns the
+/// step and its end time.
+#[inline(always)]
+fn landing(t: f64, h: f64, t_limit: f64) -> (f64, f64) {
+    let remaining = t_limit - t;
+    if h >= remaining * 0.9 {
+        (remaining, t_limit)
+    } else {
+        (h, t + h)
+    }
+}
+
 /// y = x + h Σ a_j k_j
 #[inline(always)]
 fn combine<const N: usize>(x: &[f64; N], h: f64, terms: &[(f64, &[f64; N])]) -> [f64; N] {
@@ -254,15 +271,10 @@ impl Integrator {
         };
         let mut t = t;
         while t < t_limit {
-            let remaining = t_limit - t;
-            let mut h = self.h_next.min(h_max);
-            let last = h >= remaining * 0.9;
-            if last {
-                h = remaining;
-            }
-            t = if last { t_limit } else { t + h };
-            // err = 0 < 1e-4: fac = 5 (see `step_dopri5`).
-            self.h_next = (h * 5.0).min(h_max);
+            let (h, t1) = landing(t, self.h_next.min(h_max), t_limit);
+            t = t1;
+            // err = 0 < 1e-4: the largest factor (see `step_dopri5`).
+            self.h_next = (h * FAC_MAX).min(h_max);
         }
     }
 
@@ -398,14 +410,8 @@ impl Integrator {
         };
         let mut h = self.h_next.min(h_max);
         loop {
-            let remaining = t_limit - t;
-            // Land exactly on t_limit rather than leave a sliver for the next step: a step
-            // within 10% of the remainder is stretched to it (measured: without this a
-            // control step of h_max took 1.6 steps, 11.4 flow evaluations, on average).
-            let last = h >= remaining * 0.9;
-            if last {
-                h = remaining;
-            }
+            let (h_landing, t1) = landing(t, h, t_limit);
+            h = h_landing;
             self.evaluations += 6;
             let mut ys = *x;
             combine_into(&mut ys, x, h, &[(A21, &k1)], n);
@@ -423,7 +429,6 @@ impl Integrator {
             let terms = [(A71, &k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)];
             combine_into(&mut ys, x, h, &terms, n);
             let y = ys;
-            let t1 = if last { t_limit } else { t + h };
             let k7 = Self::eval(f, t1, &y, true)?;
             // The inactive components add exactly 0 (their stages are 0); the mean stays over N.
             let mut err2 = 0.0;
@@ -444,14 +449,14 @@ impl Integrator {
             // below err = 1e-4 fac is 5 (0.9 · 1e-4^(-1/5) = 5.68); and where h fac ≥ h_max for
             // sure (5 h ≥ h_max and err < (0.9 h / h_max)^5, with 1 % margin) h_next is h_max.
             let fac = if err < 1e-4 {
-                5.0
+                FAC_MAX
             } else if err <= 1.0
                 && 5.0 * h >= 1.01 * h_max
                 && err < 0.99 * (0.9 * h / h_max).powi(5)
             {
                 f64::INFINITY
             } else {
-                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+                (0.9 * err.powf(-0.2)).clamp(0.2, FAC_MAX)
             };
             if err <= 1.0 {
                 self.h_next = (h * fac).min(h_max);
@@ -473,10 +478,6 @@ impl Integrator {
                             + D5 * k5[i]
                             + D6 * k6[i]
                             + D7 * k7[i]);
-                }
-                // After landing on t_limit keep the controller's proposal, not the sliver.
-                if last && h * fac < self.h_next {
-                    self.h_next = (h * fac).min(h_max);
                 }
                 if N <= FSAL_MAX {
                     let c = self.fsal.get_or_insert(Fsal {
