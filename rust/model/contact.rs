@@ -85,8 +85,8 @@ fn slope_rows(
 }
 
 /// D_ff, the leading 4 × 4 block of the mass matrix (copied element-wise: nalgebra's
-/// `fixed_view(..).into_owned()` builds it through an iterator, 8 % of a stepladder control
-/// step, cachegrind).
+/// `fixed_view(..).into_owned()` builds it through an iterator; copying so here and for the
+/// foot rows took 6 % off the default training env's instructions, cachegrind).
 fn leading_block(d: &Matrix5<f64>) -> Matrix4<f64> {
     Matrix4::from_fn(|i, j| d[(i, j)])
 }

@@ -217,14 +217,8 @@ mod tests {
     #[test]
     fn short_path_is_the_reduced_path() {
         let reduce = |x: f64| {
-            const TO_INT: f64 = 6_755_399_441_055_744.0;
-            let k = (x * std::f64::consts::FRAC_2_PI + TO_INT) - TO_INT;
-            assert_eq!(k, 0.0);
-            let r = x - k * 1.570_796_326_734_125_6;
-            let w = k * 6.077_100_506_506_192e-11;
-            let y0 = r - w;
-            let y1 = (r - y0) - w;
-            (kernel_sin(y0, y1), kernel_cos(y0, y1))
+            assert_eq!((x * INV_PIO2 + TO_INT) - TO_INT, 0.0);
+            general_reduced_sin_cos(x)
         };
         for i in -1000..=1000 {
             let x = f64::from(i) / 1000.0 * std::f64::consts::FRAC_PI_4;
