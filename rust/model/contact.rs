@@ -338,7 +338,8 @@ impl Cholesky4 {
 /// Solves the leading m × m block of G λ = rhs in place (rhs becomes λ) by Gaussian
 /// elimination with partial pivoting. `None`: a zero pivot (singular). Dispatched to a
 /// compile-time size (the same operations in the same order: unrolled, without bounds
-/// checks; with a runtime m it was ~11 % of a stepladder training step, cachegrind).
+/// checks; with a runtime m it was ~11 % of the default training env's instructions in
+/// callgrind, and the dispatch took 7 % off them).
 fn solve_small(g: &mut [[f64; 4]; 4], rhs: &mut [f64; 4], m: usize) -> Option<()> {
     match m {
         0 => Some(()),
