@@ -16,8 +16,8 @@ fn main() {
     let rtol: f64 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1e-8);
     let (cfg, amplitude) = match task {
         "impulse" => (TaskConfig::default(), 0.1),
-        // The default training config (`training/configs/default.toml`) under PPO's first
-        // policy (actions of scale e^-0.5 ≈ 0.6).
+        // The default training config's env options (`training/configs/default.toml`, copied)
+        // under uniform random actions in ±0.6 (PPO's first policy has std e^-0.5 ≈ 0.6).
         "training" => (
             TaskConfig {
                 stance_half_angle: 0.8,
