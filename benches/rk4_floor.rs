@@ -6,7 +6,7 @@
 
 use nalgebra::Vector5;
 use stepladder_env::model::contact::{accelerations, Contact};
-use stepladder_env::model::dynamics::Ground;
+use stepladder_env::model::dynamics::{DecoratorMount, Ground};
 use stepladder_env::model::params::Params;
 use stepladder_env::model::trig::Angles;
 
@@ -32,8 +32,16 @@ impl Rk4Floor {
         let ang = Angles::new(x[0], x[1], 0.0);
         let qd = Vector5::new(0.0, 0.0, x[2], x[3], 0.0);
         let feet = [Contact::Stick, Contact::Off];
-        let (s, _) = accelerations(&self.p, &self.ground, &ang, &qd, 0.0, feet)
-            .expect("single support is regular");
+        let (s, _) = accelerations(
+            &self.p,
+            &self.ground,
+            &ang,
+            &qd,
+            0.0,
+            feet,
+            DecoratorMount::Hip,
+        )
+        .expect("single support is regular");
         [x[2], x[3], s.qdd_f[2], s.qdd_f[3]]
     }
 

@@ -13,6 +13,7 @@ use crate::batch::{SimBatch, TaskBatch as RustTaskBatch};
 use crate::hybrid::integrator::Method;
 use crate::model::contact::Contact;
 use crate::model::decorator::{Decorator, MAX_HARMONICS};
+use crate::model::dynamics::DecoratorMount;
 use crate::model::params::{Params as RustParams, FIELDS, PRESETS};
 use crate::model::walker::{
     ContactModel, Event, EventKind, Failure, FrictionPolicy, Gait, Mode, ModelOptions,
@@ -145,6 +146,14 @@ fn parse_contact(s: &str) -> PyResult<ContactModel> {
             "`contact` must be 'coulomb' or 'stick', got {s:?}"
         ))),
     }
+}
+
+fn parse_mount(s: &str) -> PyResult<DecoratorMount> {
+    DecoratorMount::from_name(s).ok_or_else(|| {
+        value_error(format!(
+            "`decorator_mount` must be 'hip', 'leg_a' or 'leg_b', got {s:?}"
+        ))
+    })
 }
 
 fn parse_friction(s: &str) -> PyResult<FrictionPolicy> {
@@ -415,6 +424,7 @@ fn event_dict<'py>(py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("drive_work", e.drive_work)?;
     d.set_item("loss", e.loss)?;
     d.set_item("zeno", e.zeno)?;
+    d.set_item("feet_s", (e.feet_s[0], e.feet_s[1]))?;
     Ok(d)
 }
 
@@ -476,7 +486,7 @@ impl PySimulator {
 #[pymethods]
 impl PySimulator {
     #[new]
-    #[pyo3(signature = (params, num_envs=1, gait="stepladder", contact="coulomb", friction="flag", integrator="dopri5", rtol=1e-8, atol=1e-9, h_max=0.02, rk4_h=0.005, num_threads=None, fall_height=0.4, max_events=64))]
+    #[pyo3(signature = (params, num_envs=1, gait="stepladder", contact="coulomb", friction="flag", integrator="dopri5", rtol=1e-8, atol=1e-9, h_max=0.02, rk4_h=0.005, num_threads=None, fall_height=0.4, max_events=64, decorator_mount="hip", zeno_speed=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         params: &Bound<'_, PyAny>,
@@ -492,6 +502,8 @@ impl PySimulator {
         num_threads: Option<i64>,
         fall_height: f64,
         max_events: i64,
+        decorator_mount: &str,
+        zeno_speed: Option<f64>,
     ) -> PyResult<Self> {
         let num_envs = count_arg("num_envs", num_envs)?;
         let max_events = count_arg("max_events", max_events)?;
@@ -515,12 +527,21 @@ impl PySimulator {
                 "`fall_height` must be in [0, 1), got {fall_height}"
             )));
         }
+        let def = ModelOptions::default();
+        let zeno_speed = zeno_speed.unwrap_or(def.zeno_speed);
+        if !(zeno_speed.is_finite() && zeno_speed >= 0.0) {
+            return Err(value_error(format!(
+                "`zeno_speed` must be a finite speed ≥ 0 [m/s], got {zeno_speed}"
+            )));
+        }
         let opts = ModelOptions {
             gait: parse_gait(gait)?,
             contact: parse_contact(contact)?,
             friction: parse_friction(friction)?,
+            mount: parse_mount(decorator_mount)?,
             fall_height,
-            ..ModelOptions::default()
+            zeno_speed,
+            ..def
         };
         let method = parse_method(integrator, rtol, atol, h_max, rk4_h)?;
         let sims = per_env
@@ -758,7 +779,7 @@ impl PySimulator {
     }
 }
 
-const CONFIG_KEYS: [&str; 28] = [
+const CONFIG_KEYS: [&str; 29] = [
     "preset",
     "params",
     "actuation",
@@ -766,6 +787,7 @@ const CONFIG_KEYS: [&str; 28] = [
     "gait",
     "contact",
     "friction",
+    "decorator_mount",
     "control_dt",
     "impulse_max",
     "theta3_max",
@@ -906,6 +928,7 @@ fn parse_task_config(d: &Bound<'_, PyDict>) -> PyResult<TaskConfig> {
             gait: parse_gait(&get_str(d, "gait", "stepladder")?)?,
             contact: parse_contact(&get_str(d, "contact", "coulomb")?)?,
             friction: parse_friction(&get_str(d, "friction", "flag")?)?,
+            mount: parse_mount(&get_str(d, "decorator_mount", def.model.mount.name())?)?,
             fall_height: get_f64(d, "fall_height", def.model.fall_height)?,
             ..def.model
         },
@@ -981,6 +1004,7 @@ fn config_dict<'py>(py: Python<'py>, c: &TaskConfig) -> PyResult<Bound<'py, PyDi
             FrictionPolicy::Fail => "fail",
         },
     )?;
+    d.set_item("decorator_mount", c.model.mount.name())?;
     d.set_item("control_dt", c.control_dt)?;
     d.set_item("impulse_max", c.impulse_max)?;
     d.set_item("theta3_max", c.theta3_max)?;

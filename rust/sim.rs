@@ -312,7 +312,8 @@ impl WalkerSim {
             z.mode.feet,
             feet,
             ke,
-        );
+        )
+        .at(&self.walker, &z.x);
         event.impulse = self.contact_forces();
         self.events.push(event);
         self.z.mode = mode;
@@ -346,14 +347,10 @@ impl WalkerSim {
     fn push_failure(&mut self, f: Failure) {
         let ke = self.walker.kinetic(&self.z.x);
         let feet = self.z.mode.feet;
-        self.events.push(Event::continuous(
-            EventKind::Failure(f),
-            self.z.t,
-            None,
-            feet,
-            feet,
-            ke,
-        ));
+        self.events.push(
+            Event::continuous(EventKind::Failure(f), self.z.t, None, feet, feet, ke)
+                .at(&self.walker, &self.z.x),
+        );
     }
 
     /// The energy ledger: impulsive sums plus the continuous quadratures.

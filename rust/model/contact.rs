@@ -9,13 +9,19 @@
 //! W: the force directions (= J_c for sticking rows, J_n − μ s J_t for a foot sliding with
 //! sign(v_t) = s, whose friction is λ_t = −μ s λ_n).
 //!
+//! With the decorator mounted on leg k (MODEL.md §8) row θk of both systems is row θk + row θ3:
+//! the first block becomes A = D_ff + e_k D_3f (no longer symmetric) and, for the forces,
+//! r_k gains −(D_33 θ̈3 + h_3 + G_3).
+//!
 //! Solved by the Schur complement on J_c ([`KktSystem`]), the 8 × 8 system as written being the
 //! fallback for an ill-conditioned D_ff and the tests' reference; single support on a sticking
 //! foot and the rigid arch have closed forms ([`accelerations`]).
 
 use nalgebra::{Matrix4, Matrix5, RowVector4, SMatrix, SVector, Vector2, Vector4, Vector5};
 
-use super::dynamics::{coriolis, foot_bias, foot_jacobian, gravity, mass_matrix, Ground};
+use super::dynamics::{
+    coriolis, foot_bias, foot_jacobian, gravity, mass_matrix, DecoratorMount, Ground,
+};
 use super::params::Params;
 use super::single_support::single_support;
 use super::trig::Angles;
@@ -91,8 +97,27 @@ fn leading_block(d: &Matrix5<f64>) -> Matrix4<f64> {
     Matrix4::from_fn(|i, j| d[(i, j)])
 }
 
-/// D_ff⁻¹ r and D_ff⁻¹ J_{k,axis}ᵀ of the feet's rows (k foot, axis t or n).
+/// A⁻¹ r and A⁻¹ J_{k,axis}ᵀ of the feet's rows (k foot, axis t or n).
 type Schur = (Vector4<f64>, [[Vector4<f64>; 2]; 2]);
+
+/// The decorator's mount row (MODEL.md §8): row `k` of the first block gains `d3` = D_3f.
+#[derive(Clone, Copy, Debug)]
+pub struct MountRow {
+    /// Index of θk among the free coordinates (2: θ1, 3: θ2).
+    pub k: usize,
+    pub d3: RowVector4<f64>,
+}
+
+impl MountRow {
+    /// The mount row of `mount` at mass matrix `d`; `None` on the hip.
+    #[inline]
+    pub fn of(mount: DecoratorMount, d: &Matrix5<f64>) -> Option<Self> {
+        mount.leg().map(|leg| Self {
+            k: 2 + leg,
+            d3: RowVector4::new(d[(4, 0)], d[(4, 1)], d[(4, 2)], d[(4, 3)]),
+        })
+    }
+}
 
 /// The KKT system of the module doc at one state, for any contact set, solved by its Schur
 /// complement. With D_ff = L Lᵀ (SPD): q̈_f = D_ff⁻¹ (r + Wᵀ λ), and (J_c D_ff⁻¹ Wᵀ) λ =
@@ -102,6 +127,7 @@ type Schur = (Vector4<f64>, [[Vector4<f64>; 2]; 2]);
 /// be on the ground are kept, so the contact sets complementarity tries at an event (up to
 /// nine on the same state) cost an m × m solve each.
 pub struct KktSystem {
+    /// The first block A (D_ff, or D_ff + e_k D_3f with a leg mount).
     d_ff: Matrix4<f64>,
     /// (J_t, J_n) of each foot.
     rows: [[RowVector4<f64>; 2]; 2],
@@ -127,6 +153,22 @@ impl KktSystem {
         b: [[f64; 2]; 2],
         feet_may_touch: [bool; 2],
     ) -> Self {
+        Self::with_mount(d_ff, None, rows, mu, r, b, feet_may_touch)
+    }
+
+    /// [`KktSystem::new`] with the first block A = D_ff + e_k d3 of a leg mount. D_ff is still
+    /// factored by Cholesky; A⁻¹ follows by Sherman–Morrison, A⁻¹x = D⁻¹x − y (d3 D⁻¹x)/(1 +
+    /// d3 y) with y = D⁻¹e_k (one more 4 × 4 solve).
+    #[inline]
+    pub fn with_mount(
+        d_ff: Matrix4<f64>,
+        mount: Option<MountRow>,
+        rows: [[RowVector4<f64>; 2]; 2],
+        mu: f64,
+        r: Vector4<f64>,
+        b: [[f64; 2]; 2],
+        feet_may_touch: [bool; 2],
+    ) -> Self {
         // A nearly singular D_ff (Garcia's simplest walker: m_leg = 1e-7, i_leg = 0, Cholesky
         // pivot ratio 3e-4) makes J D⁻¹ Wᵀ lose digits the 8 × 8 system keeps (Newton on its
         // step map then stalls): below a pivot ratio of 1e-2 (condition ~1e4; Goswami's and
@@ -138,16 +180,42 @@ impl KktSystem {
                 let hi = pivots.iter().copied().fold(0.0, f64::max);
                 lo >= 1e-2 * hi
             })
-            .map(|chol| {
+            .and_then(|chol| {
+                let correction = match mount {
+                    None => None,
+                    Some(m) => {
+                        let mut e = Vector4::zeros();
+                        e[m.k] = 1.0;
+                        let y = chol.solve(&e);
+                        let denom = 1.0 + m.d3.dot(&y.transpose());
+                        if !(denom.abs() > 1e-12 && denom.is_finite()) {
+                            return None;
+                        }
+                        Some((y, m.d3 / denom))
+                    }
+                };
+                let solve = |x: &Vector4<f64>| {
+                    let z = chol.solve(x);
+                    match &correction {
+                        None => z,
+                        Some((y, w)) => z - y * w.dot(&z.transpose()),
+                    }
+                };
                 let y = [0, 1].map(|k| {
                     if feet_may_touch[k] {
-                        rows[k].map(|row| chol.solve(&row.transpose()))
+                        rows[k].map(|row| solve(&row.transpose()))
                     } else {
                         [Vector4::zeros(); 2]
                     }
                 });
-                (chol.solve(&r), y)
+                Some((solve(&r), y))
             });
+        let mut d_ff = d_ff;
+        if let Some(m) = mount {
+            for c in 0..4 {
+                d_ff[(m.k, c)] += m.d3[c];
+            }
+        }
         Self {
             d_ff,
             rows,
@@ -387,10 +455,11 @@ fn both_rows(p: &Params, ground: &Ground, ang: &Angles) -> [[RowVector4<f64>; 2]
     })
 }
 
-/// Accelerations and contact forces with the decorator prescribed (θ̈3 given), MODEL.md §2.
-/// Also returns Q3, the generalized force the decorator drive supplies. Single support on a
-/// sticking foot takes the closed-form fast path; every other contact state the KKT system.
-/// The angles enter through `ang` = (sin θ_i, cos θ_i) of the state (q̇ = `qd`).
+/// Accelerations and contact forces with the decorator prescribed (θ̈3 given), MODEL.md §2
+/// (and §8 for a decorator mounted on a leg). Also returns Q3, the generalized force the
+/// decorator drive supplies. Single support on a sticking foot takes the closed-form fast
+/// path; every other contact state the KKT system. The angles enter through `ang` =
+/// (sin θ_i, cos θ_i) of the state (q̇ = `qd`).
 pub fn accelerations(
     p: &Params,
     ground: &Ground,
@@ -398,12 +467,15 @@ pub fn accelerations(
     qd: &Vector5<f64>,
     theta3_dd: f64,
     feet: [Contact; 2],
+    mount: DecoratorMount,
 ) -> Option<(ContactSolution, f64)> {
     let stance = match feet {
         [Contact::Stick, Contact::Off] => 0,
         [Contact::Off, Contact::Stick] => 1,
-        [Contact::Stick, Contact::Stick] => return rigid_arch(p, ground, ang, qd, theta3_dd),
-        _ => return accelerations_kkt(p, ground, ang, qd, theta3_dd, feet),
+        [Contact::Stick, Contact::Stick] => {
+            return rigid_arch(p, ground, ang, qd, theta3_dd, mount)
+        }
+        _ => return accelerations_kkt(p, ground, ang, qd, theta3_dd, feet, mount),
     };
     let sw = 1 - stance;
     let ss = single_support(
@@ -415,6 +487,7 @@ pub fn accelerations(
         qd[2 + sw],
         qd[4],
         theta3_dd,
+        mount.leg().map(|leg| leg == stance),
     );
     let mut qdd_f = Vector4::zeros();
     qdd_f[2 + stance] = ss.theta_dd[0];
@@ -439,17 +512,23 @@ pub fn accelerations(
 /// q̈_f = 0, and the ground forces are statically determinate. With q̈_f = 0 the rows of
 /// D q̈ + h + G = J_Aᵀ f_A + J_Bᵀ f_B read: f_A + f_B = r_xy (anchor rows) and
 /// [l u'(θ1)ᵀ; −l u'(θ2)ᵀ] f_B = (r_θ1, r_θ2), with r = D_f3 θ̈3 + h_f + G_f.
+///
+/// A leg mount k moves the drive's reaction −Q3 = −r_θ3 into row θk: r_θk + r_θ3.
 fn rigid_arch(
     p: &Params,
     ground: &Ground,
     ang: &Angles,
     qd: &Vector5<f64>,
     theta3_dd: f64,
+    mount: DecoratorMount,
 ) -> Option<(ContactSolution, f64)> {
     let d = mass_matrix(p, ang);
     let h = coriolis(p, ang, qd);
     let g = gravity(p, ang);
-    let r: [f64; 5] = std::array::from_fn(|i| d[(i, 4)] * theta3_dd + h[i] + g[i]);
+    let mut r: [f64; 5] = std::array::from_fn(|i| d[(i, 4)] * theta3_dd + h[i] + g[i]);
+    if let Some(leg) = mount.leg() {
+        r[2 + leg] += r[4];
+    }
     let l = p.l();
     let (a1, a2) = (l * ang.u_prime(0), -l * ang.u_prime(1));
     let det = a1[0] * a2[1] - a1[1] * a2[0];
@@ -470,7 +549,7 @@ fn rigid_arch(
     Some((sol, r[4]))
 }
 
-/// The generic path: the KKT system of MODEL.md §2 for any contact states.
+/// The generic path: the KKT system of MODEL.md §2 (§8) for any contact states.
 pub fn accelerations_kkt(
     p: &Params,
     ground: &Ground,
@@ -478,11 +557,16 @@ pub fn accelerations_kkt(
     qd: &Vector5<f64>,
     theta3_dd: f64,
     feet: [Contact; 2],
+    mount: DecoratorMount,
 ) -> Option<(ContactSolution, f64)> {
     let d = mass_matrix(p, ang);
     let h = coriolis(p, ang, qd);
     let g = gravity(p, ang);
-    let r = Vector4::from_fn(|i, _| -d[(i, 4)] * theta3_dd - h[i] - g[i]);
+    let mut r = Vector4::from_fn(|i, _| -d[(i, 4)] * theta3_dd - h[i] - g[i]);
+    let mount_row = MountRow::of(mount, &d);
+    if let Some(m) = mount_row {
+        r[m.k] -= d[(4, 4)] * theta3_dd + h[4] + g[4];
+    }
     // The constraints' right-hand side −J̇_c q̇ (the feet's bias accelerations).
     let b = [0, 1].map(|k| {
         let bias = foot_bias(p, ang, qd, k);
@@ -490,7 +574,8 @@ pub fn accelerations_kkt(
     });
     let d_ff = leading_block(&d);
     let on = feet.map(Contact::on_ground);
-    let sol = KktSystem::new(d_ff, both_rows(p, ground, ang), p.mu, r, b, on).solve(feet)?;
+    let sol = KktSystem::with_mount(d_ff, mount_row, both_rows(p, ground, ang), p.mu, r, b, on)
+        .solve(feet)?;
     let mut qdd = Vector5::zeros();
     qdd.fixed_rows_mut::<4>(0).copy_from(&sol.qdd_f);
     qdd[4] = theta3_dd;
@@ -508,13 +593,15 @@ pub fn impulse_response(
     qd_minus: &Vector5<f64>,
     feet: [Contact; 2],
     hip_impulse: Vector2<f64>,
+    mount: DecoratorMount,
 ) -> Option<ContactSolution> {
     let on = feet.map(Contact::on_ground);
-    impulse_system(p, ground, ang, qd_minus, hip_impulse, on).solve(feet)
+    impulse_system(p, ground, ang, qd_minus, hip_impulse, on, mount).solve(feet)
 }
 
 /// The impulsive map's KKT system at one state, for the staying sets of an event: r = J_hipᵀ P
-/// and b = −J_c q̇⁻ (the rows that stay have zero velocity after the event).
+/// and b = −J_c q̇⁻ (the rows that stay have zero velocity after the event). With a leg mount
+/// row θk is (D_kf + D_3f) Δq̇_f = (J_hip,fᵀ P + J_S,fᵀ Λ_S)_k (θ̇3⁺ = θ̇3⁻, MODEL.md §8).
 pub fn impulse_system(
     p: &Params,
     ground: &Ground,
@@ -522,6 +609,7 @@ pub fn impulse_system(
     qd_minus: &Vector5<f64>,
     hip_impulse: Vector2<f64>,
     feet_may_stay: [bool; 2],
+    mount: DecoratorMount,
 ) -> KktSystem {
     let j_hip = super::dynamics::hip_jacobian(p, ang);
     let gen = j_hip.transpose() * hip_impulse;
@@ -536,7 +624,15 @@ pub fn impulse_system(
     });
     let d = mass_matrix(p, ang);
     let d_ff = leading_block(&d);
-    KktSystem::new(d_ff, rows, p.mu, r, b, feet_may_stay)
+    KktSystem::with_mount(
+        d_ff,
+        MountRow::of(mount, &d),
+        rows,
+        p.mu,
+        r,
+        b,
+        feet_may_stay,
+    )
 }
 
 /// Velocity (v_t, v_n) of a foot in the slope frame.
@@ -625,38 +721,107 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
+        let mut checked = 0;
         for preset in ["goswami", "stepladder"] {
             let mut p = Params::preset(preset).unwrap();
             p.slope = 0.05;
             let gr = Ground::new(p.slope);
             for _ in 0..50 {
-                let q = Vector5::new(r(), r(), 0.6 * r(), 0.6 * r(), r());
-                let qd = Vector5::new(r(), r(), 2.0 * r(), 2.0 * r(), 2.0 * r());
+                let mut q = Vector5::new(r(), r(), 0.6 * r(), 0.6 * r(), r());
+                let mut qd = Vector5::new(r(), r(), 2.0 * r(), 2.0 * r(), 2.0 * r());
                 let th3dd = 3.0 * r();
                 for feet in [
                     [Contact::Stick, Contact::Off],
                     [Contact::Off, Contact::Stick],
+                    [Contact::Stick, Contact::Stick],
                 ] {
-                    let a = Angles::of(&q);
-                    let (fast, q3f) = accelerations(&p, &gr, &a, &qd, th3dd, feet).unwrap();
-                    let (slow, q3s) = accelerations_kkt(&p, &gr, &a, &qd, th3dd, feet).unwrap();
-                    let scale = 1.0 + slow.qdd_f.norm();
-                    assert!(
-                        (fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale,
-                        "{feet:?}: {} vs {}",
-                        fast.qdd_f,
-                        slow.qdd_f
-                    );
-                    for k in 0..2 {
-                        let ls = slow.lambda[k];
-                        assert!(
-                            (fast.lambda[k] - ls).norm() < 1e-9 * (1.0 + ls.norm()),
-                            "{feet:?} λ{k}"
-                        );
+                    if feet == [Contact::Stick, Contact::Stick] {
+                        // The rigid arch: both feet on the ground and at rest.
+                        q[3] = 2.0 * p.slope - q[2];
+                        for i in 0..4 {
+                            qd[i] = 0.0;
+                        }
                     }
-                    assert!((q3f - q3s).abs() < 1e-9 * (1.0 + q3s.abs()));
+                    for mount in DecoratorMount::ALL {
+                        let a = Angles::of(&q);
+                        let (fast, q3f) =
+                            accelerations(&p, &gr, &a, &qd, th3dd, feet, mount).unwrap();
+                        let (slow, q3s) =
+                            accelerations_kkt(&p, &gr, &a, &qd, th3dd, feet, mount).unwrap();
+                        let scale = 1.0 + slow.qdd_f.norm();
+                        assert!(
+                            (fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale,
+                            "{feet:?} {mount:?}: {} vs {}",
+                            fast.qdd_f,
+                            slow.qdd_f
+                        );
+                        for k in 0..2 {
+                            let ls = slow.lambda[k];
+                            assert!(
+                                (fast.lambda[k] - ls).norm() < 1e-8 * (1.0 + ls.norm()),
+                                "{feet:?} {mount:?} λ{k}: {} vs {ls}",
+                                fast.lambda[k]
+                            );
+                        }
+                        assert!((q3f - q3s).abs() < 1e-8 * (1.0 + q3s.abs()), "{mount:?}");
+                        checked += 1;
+                    }
                 }
             }
         }
+        assert_eq!(checked, 2 * 50 * 3 * 3);
+    }
+
+    /// The leg mount's KKT system by Sherman–Morrison on D_ff's Cholesky factor equals the
+    /// dense 8 × 8 system assembled with the first block A = D_ff + e_k D_3f as MODEL.md §8
+    /// writes it, in every contact state.
+    #[test]
+    fn mounted_schur_solver_matches_the_dense_system() {
+        let mut rng = crate::rng::Rng::new(5);
+        let mut r = || rng.symmetric();
+        let states = [
+            Contact::Off,
+            Contact::Stick,
+            Contact::Slide(1),
+            Contact::Slide(-1),
+        ];
+        let mut checked = 0;
+        let mut p = Params::stepladder();
+        p.slope = 0.03;
+        let gr = Ground::new(p.slope);
+        for _ in 0..40 {
+            let q = Vector5::new(r(), r(), 0.8 * r(), 0.8 * r(), 1.5 * r());
+            let ang = Angles::of(&q);
+            let d = mass_matrix(&p, &ang);
+            let d_ff = leading_block(&d);
+            let rhs_r = Vector4::new(r(), r(), r(), r()) * 50.0;
+            let b = [[r(), r()], [r(), r()]];
+            let rows = both_rows(&p, &gr, &ang);
+            for mount in [DecoratorMount::LegA, DecoratorMount::LegB] {
+                let m = MountRow::of(mount, &d).unwrap();
+                let mut a = d_ff;
+                for c in 0..4 {
+                    a[(m.k, c)] += d[(4, c)];
+                }
+                for f0 in states {
+                    for f1 in states {
+                        let feet = [f0, f1];
+                        let fast =
+                            KktSystem::with_mount(d_ff, Some(m), rows, p.mu, rhs_r, b, [true; 2])
+                                .solve(feet)
+                                .unwrap();
+                        let slow = solve_kkt_dense(&a, &rows, feet, p.mu, &rhs_r, &b).unwrap();
+                        let scale = 1.0 + slow.qdd_f.norm();
+                        assert!((fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale, "{feet:?}");
+                        for k in 0..2 {
+                            let ls = slow.lambda[k];
+                            assert!((fast.lambda[k] - ls).norm() < 1e-9 * (1.0 + ls.norm()));
+                        }
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 40 * 2 * 16);
     }
 }

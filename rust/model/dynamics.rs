@@ -47,6 +47,51 @@ impl Ground {
     }
 }
 
+/// Where the decorator's drive reacts (MODEL.md §8, option `decorator_mount`). The drive holds
+/// θ3 to its prescribed motion with a generalized force Q3 along B = e_θ3 (`Hip`: the paper's
+/// idealisation, reacting on nothing inside the system) or B = e_θ3 − e_θk (a torque between
+/// the decorator and leg k, which turns that leg). Eliminating Q3 = D_3·q̈ + h_3 + G_3, the θk
+/// row of every contact system becomes row θk + row θ3.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DecoratorMount {
+    #[default]
+    Hip,
+    LegA,
+    LegB,
+}
+
+impl DecoratorMount {
+    pub const ALL: [DecoratorMount; 3] = [Self::Hip, Self::LegA, Self::LegB];
+
+    /// The mount leg: 0 = A (θ1), 1 = B (θ2); `None` for the hip.
+    #[inline(always)]
+    pub fn leg(self) -> Option<usize> {
+        match self {
+            Self::Hip => None,
+            Self::LegA => Some(0),
+            Self::LegB => Some(1),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Hip => "hip",
+            Self::LegA => "leg_a",
+            Self::LegB => "leg_b",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.name() == s)
+    }
+
+    /// The rate the drive's power is measured against: Q3 (θ̇3 − θ̇k), θ̇k = 0 on the hip.
+    #[inline(always)]
+    pub fn reaction_rate(self, qd_f: &[f64]) -> f64 {
+        self.leg().map_or(0.0, |k| qd_f[2 + k])
+    }
+}
+
 /// Positions of the mechanism's points (world frame).
 #[derive(Clone, Copy, Debug)]
 pub struct Points {

@@ -24,7 +24,9 @@ pub struct SingleSupport {
 }
 
 /// Solves single support: stance leg index `st` and swing leg `sw` into `a` (0 = θ1, 1 = θ2),
-/// their rates, θ̇3 and the prescribed θ̈3.
+/// their rates, θ̇3 and the prescribed θ̈3. `mount_on_stance`: the decorator's drive reacts
+/// on the stance leg (`Some(true)`), the swing leg (`Some(false)`) or nothing (`None`, the hip
+/// mount); a leg mount adds row θ3 to that leg's row (MODEL.md §8).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn single_support(
@@ -36,6 +38,7 @@ pub fn single_support(
     w_sw: f64,
     w3: f64,
     th3_dd: f64,
+    mount_on_stance: Option<bool>,
 ) -> SingleSupport {
     let l = p.l();
     let (s_st, c_st) = (a.s[st], a.c[st]);
@@ -62,9 +65,28 @@ pub fn single_support(
     let g3 = p.g * mb * s_sw;
     let r2 = -d24 * th3_dd - h2 - g2;
     let r3 = -h3 - g3;
-    let det = d22 * d33 - d23 * d23;
-    let a_st = (d33 * r2 - d23 * r3) / det;
-    let a_sw = (d22 * r3 - d23 * r2) / det;
+    // Row θ3 (the anchor does not move): d24 θ̈_st + d44 θ̈3 + h4 + g4 = Q3.
+    let d44 = p.m_torso * p.l_torso * p.l_torso + p.i_torso;
+    let h4 = mt * l * w_st2 * s_3d;
+    let g4 = -p.g * mt * s_3;
+    let (a_st, a_sw) = match mount_on_stance {
+        None => {
+            let det = d22 * d33 - d23 * d23;
+            ((d33 * r2 - d23 * r3) / det, (d22 * r3 - d23 * r2) / det)
+        }
+        Some(on_stance) => {
+            // [m00 m01; m10 m11] (θ̈_st, θ̈_sw) = (r_st, r_sw) with row θ3 added to the
+            // mount leg's row (no longer symmetric).
+            let r4 = -d44 * th3_dd - h4 - g4;
+            let (m00, m01, m10, m11, rs, rw) = if on_stance {
+                (d22 + d24, d23, d23, d33, r2 + r4, r3)
+            } else {
+                (d22, d23, d23 + d24, d33, r2, r3 + r4)
+            };
+            let det = m00 * m11 - m01 * m10;
+            ((m11 * rs - m01 * rw) / det, (m00 * rw - m10 * rs) / det)
+        }
+    };
     // Anchor rows: the ground force is D_xθ θ̈ + D_x3 θ̈3 + h_x + G_x.
     let fx = c * c_st * a_st - mb * c_sw * a_sw + mt * c_3 * th3_dd - c * w_st2 * s_st
         + mb * w_sw2 * s_sw
@@ -74,9 +96,6 @@ pub fn single_support(
         - mt * w32 * c_3
         + p.g * p.total_mass();
     // Q3 = D_3θ θ̈ + D_33 θ̈3 + h_3 + G_3 (the anchor does not move).
-    let d44 = p.m_torso * p.l_torso * p.l_torso + p.i_torso;
-    let h4 = mt * l * w_st2 * s_3d;
-    let g4 = -p.g * mt * s_3;
     let q3 = d24 * a_st + d44 * th3_dd + h4 + g4;
     SingleSupport {
         theta_dd: [a_st, a_sw],

@@ -9,7 +9,8 @@ use super::contact::{
 };
 use super::decorator::Decorator;
 use super::dynamics::{
-    hip_jacobian, kinetic_energy, mass_matrix, points, potential_energy, u_prime, Ground,
+    hip_jacobian, kinetic_energy, mass_matrix, points, potential_energy, u_prime, DecoratorMount,
+    Ground,
 };
 use super::params::Params;
 use super::trig::Angles;
@@ -121,6 +122,8 @@ pub struct ModelOptions {
     pub gait: Gait,
     pub contact: ContactModel,
     pub friction: FrictionPolicy,
+    /// Where the decorator's drive reacts (MODEL.md §8; default the hip, the paper's model).
+    pub mount: DecoratorMount,
     /// `fall` when the hip height above the ground drops below this fraction of l [–].
     pub fall_height: f64,
     /// A swing foot's touchdown guard arms once it is this high [m].
@@ -143,6 +146,7 @@ impl Default for ModelOptions {
             gait: Gait::Stepladder,
             contact: ContactModel::Coulomb,
             friction: FrictionPolicy::Flag,
+            mount: DecoratorMount::Hip,
             fall_height: 0.4,
             arm_height: 1e-6,
             sink_depth: 1e-9,
@@ -303,6 +307,9 @@ pub struct Event {
     pub loss: f64,
     /// A foot was kept down (Zeno rest) rather than leave slower than `zeno_speed`.
     pub zeno: bool,
+    /// Positions of feet A and B along the slope, s = t·p, at the event [m] (positions do not
+    /// jump): where a foot lifts off or touches down, for MODEL.md §9's air advance.
+    pub feet_s: [f64; 2],
 }
 
 impl Event {
@@ -328,7 +335,14 @@ impl Event {
             drive_work: 0.0,
             loss: 0.0,
             zeno: false,
+            feet_s: [0.0; 2],
         }
+    }
+
+    /// The event with the feet's positions of state x.
+    pub fn at(mut self, walker: &Walker, x: &[f64; NX]) -> Self {
+        self.feet_s = walker.feet_along(x);
+        self
     }
 }
 
@@ -400,6 +414,7 @@ impl Walker {
             &qd,
             self.theta3_dd(t, x),
             feet,
+            self.opts.mount,
         )
     }
 
@@ -421,6 +436,22 @@ impl Walker {
             gr.height(&hip),
             gr.along(&(foot_b - foot_a)),
         )
+    }
+
+    /// Positions of feet A and B along the slope, s = t·p [m].
+    pub fn feet_along(&self, x: &[f64; NX]) -> [f64; 2] {
+        let ang = angles(x);
+        let l = self.params.l();
+        let foot_a = Vector2::new(x[0], x[1]);
+        let foot_b = foot_a + l * (ang.u(0) - ang.u(1));
+        [self.ground.along(&foot_a), self.ground.along(&foot_b)]
+    }
+
+    /// The drive's reaction rate θ̇k of state x (0 on the hip mount): the drive's power is
+    /// Q3 (θ̇3 − θ̇k) (MODEL.md §8).
+    #[inline(always)]
+    fn reaction_rate(&self, x: &[f64; NX]) -> f64 {
+        self.opts.mount.reaction_rate(&x[IX_QD..IX_QD + 4])
     }
 
     /// Total kinetic energy (legs, hip, decorator) [J].
@@ -724,7 +755,7 @@ impl Walker {
             EventKind::HipImpulse
         };
         // One factored system for every staying set tried below.
-        let impulses = impulse_system(p, gr, &ang, &qd_m, hip_impulse, candidate);
+        let impulses = impulse_system(p, gr, &ang, &qd_m, hip_impulse, candidate, self.opts.mount);
         let mut slip_only: Option<[Contact; 2]> = None;
         let mut chosen: Option<([Contact; 2], ContactSolution)> = None;
         'sets: for set in order {
@@ -778,7 +809,8 @@ impl Walker {
             mode.feet,
             mode.feet,
             ke_minus,
-        );
+        )
+        .at(self, x);
         let mut violation = false;
         let (mut feet, mut sol) = match (chosen, slip_only, self.opts.contact) {
             (Some(c), _, _) => c,
@@ -882,6 +914,11 @@ impl Walker {
         }
         let d = mass_matrix(p, &ang);
         let drive_impulse: f64 = (0..4).map(|i| d[(4, i)] * sol.qdd_f[i]).sum();
+        // The drive's work at the impact: Λ3 (θ̇3 − (θ̇k⁻ + θ̇k⁺)/2), θ̇k = 0 on the hip.
+        let reaction_rate = match self.opts.mount.leg() {
+            None => 0.0,
+            Some(k) => 0.5 * (qd_m[2 + k] + qd_p[2 + k]),
+        };
         let j_hip = hip_jacobian(p, &ang);
         let v_hip_mean = 0.5 * (j_hip * qd_m + j_hip * qd_p);
         let mut loss = 0.0;
@@ -944,9 +981,10 @@ impl Walker {
             ke_plus,
             work_hip: hip_impulse.dot(&v_hip_mean),
             drive_impulse,
-            drive_work: drive_impulse * x[IX_TH3D],
+            drive_work: drive_impulse * (x[IX_TH3D] - reaction_rate),
             loss,
             zeno,
+            feet_s: self.feet_along(x),
         };
         Ok((x_new, new_mode, event))
     }
@@ -968,7 +1006,8 @@ impl Walker {
         };
         let foot = guard.foot().expect("a foot's guard");
         let ke = self.kinetic(x);
-        let mut event = Event::continuous(kind, t, Some(foot), mode.feet, mode.feet, ke);
+        let mut event =
+            Event::continuous(kind, t, Some(foot), mode.feet, mode.feet, ke).at(self, x);
         if let Some((sol, _)) = self.solve(mode.feet, t, x) {
             event.impulse = sol.lambda;
         }
@@ -1032,9 +1071,15 @@ impl HybridSystem<NX> for Walker {
         let th3dd = self.theta3_dd(t, x);
         let ang = angles(x);
         let qd = qd_of(x);
-        let Some((sol, q3)) =
-            accelerations(&self.params, &self.ground, &ang, &qd, th3dd, mode.feet)
-        else {
+        let Some((sol, q3)) = accelerations(
+            &self.params,
+            &self.ground,
+            &ang,
+            &qd,
+            th3dd,
+            mode.feet,
+            self.opts.mount,
+        ) else {
             return false;
         };
         for i in 0..4 {
@@ -1060,7 +1105,10 @@ impl HybridSystem<NX> for Walker {
         }
         dx[IX_TH3] = x[IX_TH3D];
         dx[IX_TH3D] = th3dd;
-        let power = q3 * x[IX_TH3D];
+        let power = match self.opts.mount {
+            DecoratorMount::Hip => q3 * x[IX_TH3D],
+            _ => q3 * (x[IX_TH3D] - self.reaction_rate(x)),
+        };
         dx[IX_W_DRIVE] = power;
         dx[IX_W_DRIVE_ABS] = power.abs();
         let mut friction = 0.0;
@@ -1083,6 +1131,7 @@ impl HybridSystem<NX> for Walker {
     /// integrates 8 of 13 components. Both feet sticking with the frame and the decorator at
     /// rest is a rest point (0): the rigid arch of MODEL.md §2 has q̈_f = 0, the projection
     /// left q̇_f exactly 0 there, and no guard then changes (the forces are those of statics).
+    /// A leg mount's drive works on a still decorator too (Q3 θ̇k), so its work is integrated.
     fn active_len(&self, mode: &Mode, _t: f64, x: &[f64; NX]) -> usize {
         if mode.feet.iter().any(|c| matches!(c, Contact::Slide(_))) {
             NX
@@ -1091,8 +1140,10 @@ impl HybridSystem<NX> for Walker {
                 && x[IX_QD..IX_QD + 4].iter().all(|v| *v == 0.0);
             if rest {
                 0
-            } else {
+            } else if self.opts.mount == DecoratorMount::Hip {
                 IX_TH3
+            } else {
+                IX_W_FRICTION
             }
         } else {
             IX_W_FRICTION
@@ -1167,7 +1218,8 @@ impl HybridSystem<NX> for Walker {
         let stop = |f: Failure| Jump::Stop {
             x: *x,
             mode: *mode,
-            record: Event::continuous(EventKind::Failure(f), t, None, mode.feet, mode.feet, ke),
+            record: Event::continuous(EventKind::Failure(f), t, None, mode.feet, mode.feet, ke)
+                .at(self, x),
             reason: f as u8,
         };
         match guard {
@@ -1207,7 +1259,8 @@ impl HybridSystem<NX> for Walker {
                 } else {
                     EventKind::FrictionRestored
                 };
-                let record = Event::continuous(kind, t, Some(k), mode.feet, mode.feet, ke);
+                let record =
+                    Event::continuous(kind, t, Some(k), mode.feet, mode.feet, ke).at(self, x);
                 Jump::Continue {
                     x: *x,
                     mode: m,

@@ -102,8 +102,15 @@ fn consistent_outcomes(
         for &c1 in options(1) {
             let feet = [c0, c1];
             let ang = stepladder_env::model::trig::Angles::of(q);
-            let Some(sol) = impulse_response(p, &walker.ground, &ang, qd_m, feet, hip_impulse)
-            else {
+            let Some(sol) = impulse_response(
+                p,
+                &walker.ground,
+                &ang,
+                qd_m,
+                feet,
+                hip_impulse,
+                walker.opts.mount,
+            ) else {
                 println!("singular impulse system for {feet:?} at q = {q:?}");
                 continue;
             };
