@@ -602,14 +602,22 @@ impl PySimulator {
         Ok(())
     }
 
-    /// θ3(t) = offset + Σ_k amp_k sin(omega_k t + phase_k): (N,), (N, K) × 3, K ≤ 8.
+    /// θ3(t) = offset + ρ(t) Σ_k amp_k sin(omega_k t + phase_k): (N,), (N, K) × 3, K ≤ 8;
+    /// ρ ramps the oscillation in over [0, ramp] s of simulation time (quintic smoothstep).
+    #[pyo3(signature = (offset, amp, omega, phase, ramp=0.0))]
     fn set_decorator_fourier(
         &mut self,
         offset: &Bound<'_, PyAny>,
         amp: &Bound<'_, PyAny>,
         omega: &Bound<'_, PyAny>,
         phase: &Bound<'_, PyAny>,
+        ramp: f64,
     ) -> PyResult<()> {
+        if !(ramp.is_finite() && ramp >= 0.0) {
+            return Err(value_error(format!(
+                "`ramp` must be a finite time ≥ 0 [s], got {ramp}"
+            )));
+        }
         let n = self.n();
         let (off, _) = f64_array(offset, "offset", &[Some(n)])?;
         let (a, dims) = f64_array(amp, "amp", &[Some(n), None])?;
@@ -623,12 +631,9 @@ impl PySimulator {
         let (ph, _) = f64_array(phase, "phase", &[Some(n), Some(k)])?;
         for (i, s) in self.batch.sims.iter_mut().enumerate() {
             let r = k * i..k * (i + 1);
-            s.set_decorator(Decorator::fourier(
-                off[i],
-                &a[r.clone()],
-                &w[r.clone()],
-                &ph[r],
-            ));
+            s.set_decorator(
+                Decorator::fourier(off[i], &a[r.clone()], &w[r.clone()], &ph[r]).with_ramp(ramp),
+            );
         }
         Ok(())
     }

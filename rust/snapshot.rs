@@ -16,11 +16,11 @@ pub const SNAPSHOT_WORDS: usize = 1 // version
     + 6 // impulsive ledger
     + 1 // E0
     + 1 // status
-    + 1 + 2 + 3 * MAX_HARMONICS // decorator kind and slots
+    + 1 + 3 + 3 * MAX_HARMONICS // decorator kind and slots
     + 4 // RNG
     + 4; // task counters
 /// Format version, the first word.
-pub const SNAPSHOT_VERSION: u64 = 2;
+pub const SNAPSHOT_VERSION: u64 = 3;
 
 /// Why a snapshot cannot be restored.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -58,7 +58,7 @@ impl<'a> Writer<'a> {
         self.word(s.map_or(0, |f| f as u64));
     }
     pub fn decorator(&mut self, d: &Decorator) {
-        let mut slots = [0.0; 2 + 3 * MAX_HARMONICS];
+        let mut slots = [0.0; 3 + 3 * MAX_HARMONICS];
         let kind = match d {
             Decorator::Fourier {
                 offset,
@@ -66,12 +66,14 @@ impl<'a> Writer<'a> {
                 omega,
                 phase,
                 n,
+                ramp,
             } => {
                 slots[0] = *offset;
                 slots[1] = *n as f64;
                 slots[2..2 + MAX_HARMONICS].copy_from_slice(amp);
                 slots[2 + MAX_HARMONICS..2 + 2 * MAX_HARMONICS].copy_from_slice(omega);
-                slots[2 + 2 * MAX_HARMONICS..].copy_from_slice(phase);
+                slots[2 + 2 * MAX_HARMONICS..2 + 3 * MAX_HARMONICS].copy_from_slice(phase);
+                slots[2 + 3 * MAX_HARMONICS] = *ramp;
                 0
             }
             Decorator::Track { target, omega } => {
@@ -135,7 +137,7 @@ impl<'a> Reader<'a> {
     }
     pub fn decorator(&mut self) -> Result<Decorator, SnapshotError> {
         let kind = self.word();
-        let mut slots = [0.0; 2 + 3 * MAX_HARMONICS];
+        let mut slots = [0.0; 3 + 3 * MAX_HARMONICS];
         for v in &mut slots {
             *v = self.f64();
         }
@@ -151,7 +153,8 @@ impl<'a> Reader<'a> {
                     &slots[2..2 + n],
                     &slots[2 + h..2 + h + n],
                     &slots[2 + 2 * h..2 + 2 * h + n],
-                ))
+                )
+                .with_ramp(slots[2 + 3 * h]))
             }
             1 => Ok(Decorator::Track {
                 target: slots[0],

@@ -6,13 +6,16 @@ pub const MAX_HARMONICS: usize = 8;
 /// How θ̈3 is determined.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Decorator {
-    /// θ3(t) = offset + Σ A_i sin(ω_i t + φ_i): the paper's forward problem.
+    /// θ3(t) = offset + ρ(t) Σ A_i sin(ω_i t + φ_i): the paper's forward problem. ρ ramps the
+    /// oscillation in from rest over [0, `ramp`] s (the quintic smoothstep, C²: θ3, θ̇3, θ̈3
+    /// continuous; ρ = 1 from `ramp` on, and always with `ramp` = 0).
     Fourier {
         offset: f64,
         amp: [f64; MAX_HARMONICS],
         omega: [f64; MAX_HARMONICS],
         phase: [f64; MAX_HARMONICS],
         n: usize,
+        ramp: f64,
     },
     /// Critically damped tracking of a target angle: θ̈3 = ω²(θ3* − θ3) − 2ωθ̇3.
     Track { target: f64, omega: f64 },
@@ -37,6 +40,7 @@ impl Decorator {
             omega: [0.0; MAX_HARMONICS],
             phase: [0.0; MAX_HARMONICS],
             n,
+            ramp: 0.0,
         };
         if let Decorator::Fourier {
             amp: a,
@@ -52,6 +56,14 @@ impl Decorator {
         d
     }
 
+    /// The Fourier motion ramped in over its first `ramp` seconds (≤ 0: none).
+    pub fn with_ramp(mut self, seconds: f64) -> Self {
+        if let Decorator::Fourier { ramp, .. } = &mut self {
+            *ramp = seconds.max(0.0);
+        }
+        self
+    }
+
     /// θ̈3 at time t in decorator state (θ3, θ̇3).
     pub fn acceleration(&self, t: f64, theta3: f64, theta3_d: f64) -> f64 {
         match self {
@@ -60,10 +72,12 @@ impl Decorator {
                 omega,
                 phase,
                 n,
+                ramp,
                 ..
-            } => (0..*n)
+            } if *ramp <= 0.0 || t >= *ramp => (0..*n)
                 .map(|i| -amp[i] * omega[i] * omega[i] * (omega[i] * t + phase[i]).sin())
                 .sum(),
+            Decorator::Fourier { .. } => self.ramped(t).2,
             // Some for every other source.
             _ => self.feedback_acceleration(theta3, theta3_d).unwrap_or(0.0),
         }
@@ -96,12 +110,17 @@ impl Decorator {
     /// The exact (θ3, θ̇3) of a prescribed time function, `None` for state-feedback sources.
     pub fn exact(&self, t: f64) -> Option<(f64, f64)> {
         match self {
+            Decorator::Fourier { ramp, .. } if *ramp > 0.0 && t < *ramp => {
+                let (th, thd, _) = self.ramped(t);
+                Some((th, thd))
+            }
             Decorator::Fourier {
                 offset,
                 amp,
                 omega,
                 phase,
                 n,
+                ..
             } => {
                 let mut th = *offset;
                 let mut thd = 0.0;
@@ -114,6 +133,38 @@ impl Decorator {
             }
             _ => None,
         }
+    }
+
+    /// (θ3, θ̇3, θ̈3) of a Fourier motion during its ramp: offset + ρ S with the quintic
+    /// smoothstep ρ(τ) = 10τ³ − 15τ⁴ + 6τ⁵, τ = t/ramp (clamped to [0, 1]).
+    fn ramped(&self, t: f64) -> (f64, f64, f64) {
+        let Decorator::Fourier {
+            offset,
+            amp,
+            omega,
+            phase,
+            n,
+            ramp,
+        } = self
+        else {
+            return (0.0, 0.0, 0.0);
+        };
+        let (mut s, mut sd, mut sdd) = (0.0, 0.0, 0.0);
+        for i in 0..*n {
+            let (sin, cos) = (omega[i] * t + phase[i]).sin_cos();
+            s += amp[i] * sin;
+            sd += amp[i] * omega[i] * cos;
+            sdd -= amp[i] * omega[i] * omega[i] * sin;
+        }
+        let tau = (t / ramp).clamp(0.0, 1.0);
+        let rho = tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau));
+        let rho_d = 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau) / ramp;
+        let rho_dd = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (ramp * ramp);
+        (
+            offset + rho * s,
+            rho_d * s + rho * sd,
+            rho_dd * s + 2.0 * rho_d * sd + rho * sdd,
+        )
     }
 }
 
@@ -130,5 +181,33 @@ mod tests {
         let (_, thd) = d.exact(t).unwrap();
         assert!(((th_p - th_m) / (2.0 * e) - thd).abs() < 1e-8);
         assert!(((thd_p - thd_m) / (2.0 * e) - d.acceleration(t, 0.0, 0.0)).abs() < 1e-7);
+    }
+
+    #[test]
+    fn ramped_fourier_is_c2_and_joins_the_motion() {
+        let plain = Decorator::fourier(0.1, &[0.3, 0.05], &[2.0, 5.0], &[0.2, -1.0]);
+        let d = plain.with_ramp(1.4);
+        // At rest at the offset at t = 0; equal to the plain motion from the ramp's end on.
+        assert_eq!(d.exact(0.0), Some((0.1, 0.0)));
+        assert_eq!(d.acceleration(0.0, 0.0, 0.0), 0.0);
+        assert_eq!(d.exact(1.4), plain.exact(1.4));
+        assert_eq!(d.exact(2.0), plain.exact(2.0));
+        let e = 1e-5;
+        for t in [0.3, 0.7, 1.1, 1.4 - 2.0 * e, 1.4 + 2.0 * e] {
+            let (th_p, thd_p) = d.exact(t + e).unwrap();
+            let (th_m, thd_m) = d.exact(t - e).unwrap();
+            let (_, thd) = d.exact(t).unwrap();
+            assert!(((th_p - th_m) / (2.0 * e) - thd).abs() < 1e-8, "t = {t}");
+            assert!(
+                ((thd_p - thd_m) / (2.0 * e) - d.acceleration(t, 0.0, 0.0)).abs() < 1e-6,
+                "t = {t}"
+            );
+        }
+        // C² across the ramp's end.
+        let (a_m, a_p) = (
+            d.acceleration(1.4 - 1e-9, 0.0, 0.0),
+            d.acceleration(1.4, 0.0, 0.0),
+        );
+        assert!((a_m - a_p).abs() < 1e-6);
     }
 }

@@ -668,6 +668,15 @@ impl Walker {
         }
         let (ft, at) = (self.force_tol(), self.accel_tol());
         let th3dd = self.theta3_dd(t, x);
+        // Stick model: the foot whose λ_n crossed zero leaves (MODEL.md §4). It may not stay
+        // stuck at λ_n ≈ 0: its tangential force does not vanish with λ_n (nothing bounds it in
+        // this model), so the sticking solution stays consistent at the crossing and would go
+        // on pulling on the ground (λ_n −47 … −116 N on a vaulting compass walker, measured).
+        // With Coulomb friction |λ_t| ≤ μ λ_n makes λ = 0 there, and leaving is consistent.
+        let must_leave = match trigger {
+            Some(g @ GuardId::Liftoff(_)) if self.opts.contact == ContactModel::Stick => g.foot(),
+            _ => None,
+        };
         for rank in 0..(counts[0] + counts[1] - 1) {
             for i in 0..counts[0] {
                 if rank < i || rank - i >= counts[1] {
@@ -695,7 +704,8 @@ impl Walker {
                         Contact::Stick => {
                             // Sticking needs the foot at rest along the ground.
                             let vt = foot_velocity(p, gr, &ang, &qd, k)[0];
-                            vt.abs() <= REST_SPEED
+                            must_leave != Some(k)
+                                && vt.abs() <= REST_SPEED
                                 && lam[1] >= -ft
                                 && (self.opts.contact == ContactModel::Stick
                                     || lam[0].abs() <= p.mu * lam[1] + ft)
@@ -850,11 +860,19 @@ impl Walker {
                 }
             }
             if zeno {
-                // Keeping a foot down may take a pull of the ground, but no more than stopping
-                // the whole mass at zeno_speed (M v_z): before, any Λ_n < 0 passed (the cone
-                // was checked against |Λ_n|), e.g. −0.21 N s to glue down a foot that left at
-                // 0.9 mm/s normal but skidded at 6.7 cm/s. Such a foot is not at rest: the
-                // consistent outcome stands.
+                // The rest is the limit of the impacts it replaces. Keeping a foot down that
+                // would leave at v_n < zeno_speed takes, by construction, a pull of O(m v_n):
+                // the plastic map already rejected the set with that foot staying because its
+                // Λ_n < 0 (with Λ_n ≥ 0 required here no Zeno rest was ever accepted: 256 of
+                // 256 random decorator episodes ended in `event_cap`, measured). Over the
+                // accumulating impacts that O(v_n) pull is balanced by the O(v_n) impulse of
+                // the continuous forces (the sequence lasts O(v_n / g)), so a rest is
+                // consistent when (1) the pull is of that order, at most stopping the whole
+                // mass at zeno_speed (M v_z) — before, any Λ_n < 0 passed, e.g. −0.21 N s to
+                // glue down a foot that left at 0.9 mm/s normal but skidded at 6.7 cm/s — and
+                // (2) after it the contact force pushes every foot kept down (λ_n ≥ 0), inside
+                // its cone or sliding: the acceleration-level settle below releases the foot
+                // otherwise. A rest that needs more than that leaves the foot to leave.
                 let pull = p.total_mass() * self.opts.zeno_speed;
                 let mut best = None;
                 'z: for &c0 in if forced[0] == Contact::Stick && feet[0] == Contact::Off {
@@ -1012,12 +1030,18 @@ impl Walker {
             event.impulse = sol.lambda;
         }
         let Some(feet) = self.resolve_contacts(mode.feet, t, x, Some(guard)) else {
-            event.kind = EventKind::Failure(Failure::Painleve);
+            // Stick model: a foot at λ_n = 0 that cannot leave (it would accelerate into the
+            // ground) needed a tangential force without a normal one: it would have to slide.
+            let failure = match (guard, self.opts.contact) {
+                (GuardId::Liftoff(_), ContactModel::Stick) => Failure::Slip,
+                _ => Failure::Painleve,
+            };
+            event.kind = EventKind::Failure(failure);
             return Jump::Stop {
                 x: *x,
                 mode: *mode,
                 record: event,
-                reason: Failure::Painleve as u8,
+                reason: failure as u8,
             };
         };
         let mut new_mode = Mode { feet, ..*mode };

@@ -18,6 +18,7 @@ use stepladder_env::hybrid::integrator::Method;
 use stepladder_env::hybrid::HybridSystem;
 use stepladder_env::model::contact::{impulse_response, Contact};
 use stepladder_env::model::decorator::Decorator;
+use stepladder_env::model::dynamics::DecoratorMount;
 use stepladder_env::model::params::Params;
 use stepladder_env::model::walker::{
     ContactModel, EventKind, Failure, FrictionPolicy, Gait, GuardId, ModelOptions, Walker, IX_QD,
@@ -600,4 +601,127 @@ fn the_decorator_rocks_the_stepladder_into_a_clean_liftoff() {
     );
     assert_eq!(run.failure, Some(Failure::Slip));
     assert!(run.log.iter().all(|j| j.event.kind != EventKind::Liftoff));
+}
+
+/// MODEL.md §4: a foot whose λ_n crosses zero leaves. A compass walker vaulting over its stance
+/// leg (stance A, B off, a fast stance rate) reaches λ_n = 0 on A: with Coulomb friction
+/// |λ_t| ≤ μ λ_n lets A leave cleanly (or slide first); with the stick model A cannot stay
+/// stuck at λ_n ≈ 0 (it would go on pulling, λ_n → −47 … −116 N: the former bug) and, since
+/// leaving would accelerate it into the ground (its tangential force does not vanish with
+/// λ_n), the contact would have to slide: `slip`.
+#[test]
+fn a_foot_whose_normal_force_vanishes_leaves() {
+    let p = Params::goswami();
+    for contact in [ContactModel::Stick, ContactModel::Coulomb] {
+        for rate in [2.4, 2.7, 3.0, 3.2] {
+            let opts = ModelOptions {
+                contact,
+                ..compass()
+            };
+            let mut sim = sim_at(
+                p,
+                opts,
+                Method::default(),
+                [Contact::Stick, Contact::Off],
+                Vector5::new(0.0, 0.0, 0.0, 0.5, 0.0),
+                Vector5::new(0.0, 0.0, rate, 0.0, 0.0),
+                Decorator::default(),
+            );
+            let mut min_lambda_n = f64::INFINITY;
+            for _ in 0..60 {
+                sim.advance(0.005);
+                if sim.status.is_some() {
+                    break;
+                }
+                let f = sim.contact_forces();
+                for k in 0..2 {
+                    if sim.z.mode.feet[k].on_ground() {
+                        min_lambda_n = min_lambda_n.min(f[k][1]);
+                    }
+                }
+            }
+            assert!(
+                min_lambda_n >= 0.0,
+                "{contact:?} {rate}: λ_n {min_lambda_n}"
+            );
+            if contact == ContactModel::Stick {
+                assert_eq!(sim.status, Some(Failure::Slip), "{rate}");
+                let last = sim.events.last().unwrap();
+                assert_eq!(last.kind, EventKind::Failure(Failure::Slip));
+            }
+        }
+    }
+}
+
+/// No foot on the ground is ever pulled by it: random single- and double-support states of the
+/// compass walker and the stepladder (with and without its decorator rocking, mounted on the
+/// hip or on leg B), both contact models, sampled every 5 ms for 0.4 s.
+#[test]
+fn no_foot_on_the_ground_is_pulled() {
+    let mut rng = Rng::new(23);
+    let mut samples = 0;
+    for contact in [ContactModel::Stick, ContactModel::Coulomb] {
+        for case in 0..60 {
+            let mut r = || rng.symmetric();
+            let (p, gait, decorator) = match case % 3 {
+                0 => (Params::goswami(), Gait::Compass, Decorator::default()),
+                1 => (
+                    Params::stepladder().without_decorator(),
+                    Gait::Stepladder,
+                    Decorator::default(),
+                ),
+                _ => (
+                    Params::stepladder(),
+                    Gait::Stepladder,
+                    smooth_fourier(0.4 + 0.3 * r().abs(), 5.0 + 2.0 * r()),
+                ),
+            };
+            let mount = if case % 2 == 0 {
+                DecoratorMount::Hip
+            } else {
+                DecoratorMount::LegB
+            };
+            let opts = ModelOptions {
+                contact,
+                gait,
+                mount,
+                ..ModelOptions::default()
+            };
+            let single = case % 4 < 2;
+            let th1 = 0.35 * r();
+            let (feet, q, qd) = if single {
+                (
+                    [Contact::Stick, Contact::Off],
+                    Vector5::new(0.0, 0.0, th1, th1 - 0.5 - 0.3 * r().abs(), 0.0),
+                    Vector5::new(0.0, 0.0, 3.0 * r(), 3.0 * r(), 0.0),
+                )
+            } else {
+                let a = 0.2 + 0.3 * r().abs();
+                (
+                    [Contact::Stick, Contact::Stick],
+                    Vector5::new(0.0, 0.0, a + p.slope, -a + p.slope, 0.0),
+                    Vector5::zeros(),
+                )
+            };
+            let mut sim = sim_at(p, opts, Method::default(), feet, q, qd, decorator);
+            for _ in 0..80 {
+                sim.advance(0.005);
+                if sim.status.is_some() {
+                    break;
+                }
+                let f = sim.contact_forces();
+                for k in 0..2 {
+                    if sim.z.mode.feet[k].on_ground() {
+                        assert!(
+                            f[k][1] >= -1e-6 * p.total_mass() * p.g,
+                            "{contact:?} case {case}: foot {k} pulled, λ = {}",
+                            f[k]
+                        );
+                        samples += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(samples > 5000, "{samples}");
 }

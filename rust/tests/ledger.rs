@@ -7,7 +7,9 @@ mod common;
 use common::*;
 use nalgebra::Vector2;
 use stepladder_env::hybrid::integrator::Method;
-use stepladder_env::model::walker::EventKind;
+use stepladder_env::model::contact::Contact;
+use stepladder_env::model::dynamics::DecoratorMount;
+use stepladder_env::model::walker::{EventKind, NX};
 use stepladder_env::sim::WalkerSim;
 
 /// What a run went through, for the report and the coverage assertions.
@@ -122,4 +124,71 @@ fn ledger_balances_through_impulses_touchdowns_and_sliding() {
     // 3. Goswami's passive compass gait: gravity in, touchdown losses out.
     let tally = check("goswami gait", goswami_sim, 0.02, 200, &|_| None);
     assert!(tally.touchdowns >= 5);
+}
+
+/// MODEL.md §8: with the decorator's drive reacting on a leg, the ledger closes with the drive's
+/// power Q3 (θ̇3 − θ̇k) and its impact work Λ3 (θ̇3 − (θ̇k⁻ + θ̇k⁺)/2), E computed body by body;
+/// the runs go through sliding and touchdowns with drive impulses (and, with mount B, end in
+/// crossed legs: the ledger is checked up to there).
+#[test]
+fn ledger_balances_with_the_decorator_mounted_on_a_leg() {
+    // Mounted on B the run has touchdowns with drive impulses; mounted on A the drive turns the
+    // rear leg and the run slides into flight (no touchdown).
+    for (mount, touchdowns) in [(DecoratorMount::LegB, 1), (DecoratorMount::LegA, 0)] {
+        let make = |method: Method| {
+            let mut sim = ladder_rocked(method);
+            sim.walker.opts.mount = mount;
+            sim
+        };
+        let tally = check(
+            &format!("decorator rocking, mount {}", mount.name()),
+            make,
+            0.05,
+            40,
+            &|_| None,
+        );
+        assert!(
+            tally.touchdowns >= touchdowns && tally.slip_events >= 2,
+            "{mount:?}: {tally:?}"
+        );
+    }
+}
+
+/// Without a decorator (m_torso = 0) the mount changes nothing: the three mounts give the
+/// same trajectory, bit for bit, through hip impulses, touchdowns and sliding.
+#[test]
+fn every_mount_is_the_4dof_model_without_a_decorator() {
+    let schedule = [
+        Vector2::new(1.7, 0.0),
+        Vector2::new(2.0, 0.5),
+        Vector2::new(-1.2, 0.3),
+    ];
+    let run = |mount: DecoratorMount| {
+        let mut sim = ladder_standing(Method::default());
+        sim.walker.opts.mount = mount;
+        let mut states = Vec::new();
+        for i in 0..60 {
+            if i % 10 == 0 {
+                sim.apply_hip_impulse(schedule[(i / 10) % schedule.len()]);
+            }
+            sim.advance(0.05);
+            states.push((sim.z.x, sim.z.mode.feet, sim.status));
+        }
+        states
+    };
+    let hip = run(DecoratorMount::Hip);
+    assert!(hip.iter().any(|s| s.1 != [Contact::Stick, Contact::Stick]));
+    for mount in [DecoratorMount::LegA, DecoratorMount::LegB] {
+        let other = run(mount);
+        for (a, b) in hip.iter().zip(&other) {
+            assert_eq!(a.1, b.1, "{mount:?}");
+            assert_eq!(a.2, b.2, "{mount:?}");
+            for i in 0..NX {
+                assert!(
+                    (a.0[i] - b.0[i]).abs() <= 1e-12 * (1.0 + a.0[i].abs()),
+                    "{mount:?} x[{i}]"
+                );
+            }
+        }
+    }
 }
