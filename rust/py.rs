@@ -460,14 +460,36 @@ fn status_name(s: Option<Failure>) -> &'static str {
     s.map_or("ok", |f| f.name())
 }
 
+/// A support name ("A", "B", "DS": the feet on the ground stick) or the contact state of each
+/// foot as the events name them, "<A>,<B>" with "off", "stick", "slide+" or "slide-" (e.g.
+/// "slide+,stick": A sliding forward, B sticking).
 fn support_feet(name: &str) -> PyResult<[Contact; 2]> {
+    let bad = || {
+        value_error(format!(
+            "`mode` entries must be 'A', 'B', 'DS' or '<A>,<B>' with each of off, stick, \
+             slide+, slide- (e.g. 'slide+,stick'), got {name:?}"
+        ))
+    };
     match name {
         "A" => Ok([Contact::Stick, Contact::Off]),
         "B" => Ok([Contact::Off, Contact::Stick]),
         "DS" => Ok([Contact::Stick, Contact::Stick]),
-        _ => Err(value_error(format!(
-            "`mode` entries must be 'A', 'B' or 'DS', got {name:?}"
-        ))),
+        _ => {
+            let (a, b) = name.split_once(',').ok_or_else(bad)?;
+            let parse = |s: &str| {
+                [0u8, 1, 2, 3]
+                    .into_iter()
+                    .filter_map(Contact::from_code)
+                    .find(|c| c.name() == s.trim())
+            };
+            let feet = [parse(a).ok_or_else(bad)?, parse(b).ok_or_else(bad)?];
+            if !feet.iter().any(|c| c.on_ground()) {
+                return Err(value_error(format!(
+                    "`mode` {name:?}: at least one foot must be on the ground (no flight phase is modelled)"
+                )));
+            }
+            Ok(feet)
+        }
     }
 }
 
@@ -562,7 +584,9 @@ impl PySimulator {
         self.n()
     }
 
-    /// Sets the hybrid state: support mode per env ("A", "B", "DS"), extended q and q̇ (N, 5).
+    /// Sets the hybrid state: support mode per env ("A", "B", "DS", or per foot "<A>,<B>" such
+    /// as "slide+,stick", a sliding foot with the sign of its tangential velocity), extended q
+    /// and q̇ (N, 5).
     #[pyo3(signature = (mode, q, qd, t=0.0))]
     fn set_state(
         &mut self,

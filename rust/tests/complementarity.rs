@@ -634,9 +634,9 @@ fn a_foot_whose_normal_force_vanishes_leaves() {
                     break;
                 }
                 let f = sim.contact_forces();
-                for k in 0..2 {
-                    if sim.z.mode.feet[k].on_ground() {
-                        min_lambda_n = min_lambda_n.min(f[k][1]);
+                for (foot, lam) in sim.z.mode.feet.iter().zip(f) {
+                    if foot.on_ground() {
+                        min_lambda_n = min_lambda_n.min(lam[1]);
                     }
                 }
             }
@@ -710,12 +710,11 @@ fn no_foot_on_the_ground_is_pulled() {
                     break;
                 }
                 let f = sim.contact_forces();
-                for k in 0..2 {
-                    if sim.z.mode.feet[k].on_ground() {
+                for (k, (foot, lam)) in sim.z.mode.feet.iter().zip(f).enumerate() {
+                    if foot.on_ground() {
                         assert!(
-                            f[k][1] >= -1e-6 * p.total_mass() * p.g,
-                            "{contact:?} case {case}: foot {k} pulled, λ = {}",
-                            f[k]
+                            lam[1] >= -1e-6 * p.total_mass() * p.g,
+                            "{contact:?} case {case}: foot {k} pulled, λ = {lam}"
                         );
                         samples += 1;
                     }
