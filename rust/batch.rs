@@ -8,7 +8,7 @@ use nalgebra::{Vector2, Vector4};
 
 use crate::model::walker::EventKind;
 use crate::sim::WalkerSim;
-use crate::task::{ConfigError, StepOut, TaskConfig, TaskEnv, OBS_DIM};
+use crate::task::{ConfigError, StepOut, TaskConfig, TaskEnv};
 use crate::workers::{Shared, Workers};
 
 /// Task-independent batch of simulated walkers (the Python `Simulator`).
@@ -95,7 +95,7 @@ impl TaskBatch {
             compass_start,
             workers: Workers::new(num_threads),
         };
-        let mut obs = vec![0.0f32; num_envs * OBS_DIM];
+        let mut obs = vec![0.0f32; num_envs * b.cfg.obs_dim()];
         b.reset(None, None, &mut obs);
         Ok(b)
     }
@@ -108,11 +108,12 @@ impl TaskBatch {
     /// every env's observation.
     pub fn reset(&mut self, seeds: Option<&[u64]>, mask: Option<&[bool]>, obs: &mut [f32]) {
         let (cfg, start) = (&self.cfg, self.compass_start);
+        let od = cfg.obs_dim();
         for (i, env) in self.envs.iter_mut().enumerate() {
             if mask.is_none_or(|m| m[i]) {
                 env.reset(cfg, start, seeds.map(|s| s[i]));
             }
-            env.observe(&mut obs[i * OBS_DIM..(i + 1) * OBS_DIM]);
+            env.observe(&mut obs[i * od..(i + 1) * od]);
         }
     }
 
@@ -128,9 +129,10 @@ impl TaskBatch {
     }
 
     /// One control step of every env: actions (N × act_dim, row-major) in, observations
-    /// (N × OBS_DIM) and per-env step outputs out.
+    /// (N × obs_dim) and per-env step outputs out.
     pub fn step(&mut self, actions: &[f64], obs: &mut [f32], out: &mut [StepOut]) {
         let act_dim = self.cfg.act_dim();
+        let od = self.cfg.obs_dim();
         let cfg = &self.cfg;
         let n = self.envs.len();
         let (envs, obs, out) = (
@@ -144,14 +146,14 @@ impl TaskBatch {
             let (envs, obs, outs) = unsafe {
                 (
                     envs.range(r.clone()),
-                    obs.range(r.start * OBS_DIM..r.end * OBS_DIM),
+                    obs.range(r.start * od..r.end * od),
                     out.range(r.clone()),
                 )
             };
             let acts = &actions[r.start * act_dim..r.end * act_dim];
             for (k, env) in envs.iter_mut().enumerate() {
                 let act = &acts[k * act_dim..(k + 1) * act_dim];
-                outs[k] = env.step_observe(cfg, act, &mut obs[k * OBS_DIM..(k + 1) * OBS_DIM]);
+                outs[k] = env.step_observe(cfg, act, &mut obs[k * od..(k + 1) * od]);
             }
         });
     }
@@ -172,7 +174,7 @@ mod tests {
         let n = 80;
         let run = |ns_per_env: f64| {
             let mut b = TaskBatch::new(cfg, n, 3, Some(2)).unwrap();
-            let mut obs = vec![0.0f32; n * OBS_DIM];
+            let mut obs = vec![0.0f32; n * cfg.obs_dim()];
             let mut out = vec![StepOut::default(); n];
             let actions: Vec<f64> = (0..n * cfg.act_dim())
                 .map(|i| 0.3 * ((i * 7919) % 13) as f64 / 13.0 - 0.15)

@@ -12,7 +12,7 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 use crate::batch::{SimBatch, TaskBatch as RustTaskBatch};
 use crate::hybrid::integrator::Method;
 use crate::model::contact::Contact;
-use crate::model::decorator::{Decorator, MAX_HARMONICS};
+use crate::model::decorator::{Decorator, FourierMotion, MAX_HARMONICS};
 use crate::model::dynamics::DecoratorMount;
 use crate::model::params::{Params as RustParams, FIELDS, PRESETS};
 use crate::model::walker::{
@@ -21,8 +21,7 @@ use crate::model::walker::{
 use crate::sim::WalkerSim;
 use crate::snapshot::SNAPSHOT_WORDS;
 use crate::task::{
-    support_code, Actuation, Decision, DecoratorAction, Init, StepOut, TaskConfig, OBS_DIM,
-    OBS_NAMES,
+    support_code, Actuation, Decision, DecoratorAction, Init, StepOut, TaskConfig, OBS_NAMES,
 };
 
 fn value_error(msg: impl Into<String>) -> PyErr {
@@ -808,7 +807,7 @@ impl PySimulator {
     }
 }
 
-const CONFIG_KEYS: [&str; 29] = [
+const CONFIG_KEYS: [&str; 30] = [
     "preset",
     "params",
     "actuation",
@@ -822,6 +821,7 @@ const CONFIG_KEYS: [&str; 29] = [
     "theta3_max",
     "drive_omega",
     "decorator_action",
+    "feedforward",
     "accel_max",
     "stance_half_angle",
     "reset_noise",
@@ -928,12 +928,14 @@ fn parse_task_config(d: &Bound<'_, PyDict>) -> PyResult<TaskConfig> {
     let decorator_action = match get_str(d, "decorator_action", "target")?.as_str() {
         "target" => DecoratorAction::Target,
         "accel" => DecoratorAction::Accel,
+        "residual" => DecoratorAction::Residual,
         other => {
             return Err(value_error(format!(
-                "config `decorator_action` must be 'target' or 'accel', got {other:?}"
+                "config `decorator_action` must be 'target', 'accel' or 'residual', got {other:?}"
             )))
         }
     };
+    let feedforward = parse_feedforward(d)?;
     let (rtol, atol, h_max, rk4_h) = match def.method {
         Method::Dopri5 { rtol, atol, h_max } => (rtol, atol, h_max, 0.005),
         Method::Rk4 { h } => (1e-8, 1e-9, 0.02, h),
@@ -970,6 +972,7 @@ fn parse_task_config(d: &Bound<'_, PyDict>) -> PyResult<TaskConfig> {
         drive_omega: get_f64(d, "drive_omega", def.drive_omega)?,
         decorator_action,
         accel_max: get_f64(d, "accel_max", def.accel_max)?,
+        feedforward,
         stance_half_angle: get_f64(d, "stance_half_angle", def.stance_half_angle)?,
         reset_noise: get_f64(d, "reset_noise", def.reset_noise)?,
         weights: crate::task::RewardWeights {
@@ -992,6 +995,52 @@ fn parse_task_config(d: &Bound<'_, PyDict>) -> PyResult<TaskConfig> {
     };
     cfg.validate().map_err(|e| value_error(e.to_string()))?;
     Ok(cfg)
+}
+
+/// Config `feedforward`: the residual task's open-loop gait, a dict with `offset` [rad], `amp`
+/// [rad], `omega` [rad/s], `phase` [rad] (equal-length lists, ≤ 8 harmonics) and `ramp` [s].
+fn parse_feedforward(d: &Bound<'_, PyDict>) -> PyResult<FourierMotion> {
+    let Some(v) = d.get_item("feedforward")? else {
+        return Ok(FourierMotion::default());
+    };
+    if v.is_none() {
+        return Ok(FourierMotion::default());
+    }
+    let f = v.cast_into::<PyDict>().map_err(|_| {
+        PyTypeError::new_err(
+            "config `feedforward` must be a dict with offset, amp, omega, phase, ramp",
+        )
+    })?;
+    for (k, _) in f.iter() {
+        let key: String = k.extract().unwrap_or_default();
+        if !["offset", "amp", "omega", "phase", "ramp"].contains(&key.as_str()) {
+            return Err(value_error(format!(
+                "config `feedforward`: unknown key {key:?}; keys are offset, amp, omega, phase, ramp"
+            )));
+        }
+    }
+    let list = |key: &str| -> PyResult<Vec<f64>> {
+        match f.get_item(key)? {
+            None => Ok(Vec::new()),
+            Some(v) => v.extract().map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "config `feedforward.{key}` must be a list of numbers"
+                ))
+            }),
+        }
+    };
+    let (amp, omega, phase) = (list("amp")?, list("omega")?, list("phase")?);
+    if amp.len() > MAX_HARMONICS || omega.len() != amp.len() || phase.len() != amp.len() {
+        return Err(value_error(format!(
+            "config `feedforward`: amp, omega, phase must have the same length ≤ {MAX_HARMONICS}, got {}, {}, {}",
+            amp.len(),
+            omega.len(),
+            phase.len()
+        )));
+    }
+    let mut m = FourierMotion::new(get_f64(&f, "offset", 0.0)?, &amp, &omega, &phase);
+    m.ramp = get_f64(&f, "ramp", 0.0)?;
+    Ok(m)
 }
 
 fn config_dict<'py>(py: Python<'py>, c: &TaskConfig) -> PyResult<Bound<'py, PyDict>> {
@@ -1043,8 +1092,17 @@ fn config_dict<'py>(py: Python<'py>, c: &TaskConfig) -> PyResult<Bound<'py, PyDi
         match c.decorator_action {
             DecoratorAction::Target => "target",
             DecoratorAction::Accel => "accel",
+            DecoratorAction::Residual => "residual",
         },
     )?;
+    let ff = PyDict::new(py);
+    let m = &c.feedforward;
+    ff.set_item("offset", m.offset)?;
+    ff.set_item("amp", m.amp[..m.n].to_vec())?;
+    ff.set_item("omega", m.omega[..m.n].to_vec())?;
+    ff.set_item("phase", m.phase[..m.n].to_vec())?;
+    ff.set_item("ramp", m.ramp)?;
+    d.set_item("feedforward", ff)?;
     d.set_item("accel_max", c.accel_max)?;
     d.set_item("stance_half_angle", c.stance_half_angle)?;
     d.set_item("reset_noise", c.reset_noise)?;
@@ -1115,8 +1173,8 @@ impl PyTaskBatch {
             .detach(|| RustTaskBatch::new(cfg, num_envs, seed, threads))
             .map_err(|e| value_error(e.to_string()))?;
         Ok(Self {
+            obs: vec![0.0; num_envs * batch.cfg.obs_dim()],
             batch,
-            obs: vec![0.0; num_envs * OBS_DIM],
             out: vec![StepOut::default(); num_envs],
             seed,
             num_threads: threads,
@@ -1175,10 +1233,11 @@ impl PyTaskBatch {
     /// The current observation of every env (a fresh array).
     fn observe<'py>(&mut self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f32>> {
         let n = self.batch.num_envs();
-        for (env, o) in self.batch.envs.iter().zip(self.obs.chunks_mut(OBS_DIM)) {
+        let od = self.batch.cfg.obs_dim();
+        for (env, o) in self.batch.envs.iter().zip(self.obs.chunks_mut(od)) {
             env.observe(o);
         }
-        Array2::from_shape_vec((n, OBS_DIM), self.obs.clone())
+        Array2::from_shape_vec((n, od), self.obs.clone())
             .expect("shape")
             .into_pyarray(py)
     }
@@ -1258,7 +1317,7 @@ impl PyTaskBatch {
 
     #[getter]
     fn obs_dim(&self) -> usize {
-        OBS_DIM
+        self.batch.cfg.obs_dim()
     }
 
     #[getter]
@@ -1268,7 +1327,7 @@ impl PyTaskBatch {
 
     #[getter]
     fn obs_names(&self) -> Vec<&'static str> {
-        OBS_NAMES.to_vec()
+        self.batch.cfg.obs_names()
     }
 
     /// Resets the masked envs (all if None), reseeding those given seeds (N,) uint64.
@@ -1335,9 +1394,11 @@ impl PyTaskBatch {
         };
         let (batch, obs) = (&mut self.batch, &mut self.obs);
         py.detach(|| batch.reset(seeds.as_deref(), mask.as_deref(), obs));
-        Ok(Array2::from_shape_vec((n, OBS_DIM), self.obs.clone())
-            .expect("shape")
-            .into_pyarray(py))
+        Ok(
+            Array2::from_shape_vec((n, self.batch.cfg.obs_dim()), self.obs.clone())
+                .expect("shape")
+                .into_pyarray(py),
+        )
     }
 
     /// One control step of every env. Actions (N, act_dim) are clipped to [−1, 1].
@@ -1392,7 +1453,7 @@ impl PyTaskBatch {
         info.set_item("feet", flat_rows(py, o.iter().flat_map(|s| s.feet), 2))?;
         let reward = col(&|s| s.reward);
         let terminated = Array1::from_iter(o.iter().map(|s| s.terminated)).into_pyarray(py);
-        let obs = Array2::from_shape_vec((n, OBS_DIM), self.obs.clone())
+        let obs = Array2::from_shape_vec((n, self.batch.cfg.obs_dim()), self.obs.clone())
             .expect("shape")
             .into_pyarray(py);
         Ok((obs, reward, terminated, info))

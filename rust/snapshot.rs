@@ -5,7 +5,7 @@
 use nalgebra::Vector2;
 
 use crate::model::contact::Contact;
-use crate::model::decorator::{Decorator, MAX_HARMONICS};
+use crate::model::decorator::{Decorator, FourierMotion, MAX_HARMONICS};
 use crate::model::walker::{Failure, NX};
 
 /// Words of one snapshot.
@@ -16,9 +16,12 @@ pub const SNAPSHOT_WORDS: usize = 1 // version
     + 6 // impulsive ledger
     + 1 // E0
     + 1 // status
-    + 1 + 3 + 3 * MAX_HARMONICS // decorator kind and slots
+    + 1 + DECORATOR_SLOTS // decorator kind and slots
     + 4 // RNG
     + 4; // task counters
+/// A decorator source's words: a Fourier motion (offset, n, amplitudes, frequencies, phases,
+/// ramp) and, for the residual source, its target and bandwidth.
+const DECORATOR_SLOTS: usize = 5 + 3 * MAX_HARMONICS;
 /// Format version, the first word.
 pub const SNAPSHOT_VERSION: u64 = 3;
 
@@ -58,22 +61,19 @@ impl<'a> Writer<'a> {
         self.word(s.map_or(0, |f| f as u64));
     }
     pub fn decorator(&mut self, d: &Decorator) {
-        let mut slots = [0.0; 3 + 3 * MAX_HARMONICS];
+        let mut slots = [0.0; DECORATOR_SLOTS];
+        let fourier = |slots: &mut [f64; DECORATOR_SLOTS], m: &FourierMotion| {
+            let h = MAX_HARMONICS;
+            slots[0] = m.offset;
+            slots[1] = m.n as f64;
+            slots[2..2 + h].copy_from_slice(&m.amp);
+            slots[2 + h..2 + 2 * h].copy_from_slice(&m.omega);
+            slots[2 + 2 * h..2 + 3 * h].copy_from_slice(&m.phase);
+            slots[2 + 3 * h] = m.ramp;
+        };
         let kind = match d {
-            Decorator::Fourier {
-                offset,
-                amp,
-                omega,
-                phase,
-                n,
-                ramp,
-            } => {
-                slots[0] = *offset;
-                slots[1] = *n as f64;
-                slots[2..2 + MAX_HARMONICS].copy_from_slice(amp);
-                slots[2 + MAX_HARMONICS..2 + 2 * MAX_HARMONICS].copy_from_slice(omega);
-                slots[2 + 2 * MAX_HARMONICS..2 + 3 * MAX_HARMONICS].copy_from_slice(phase);
-                slots[2 + 3 * MAX_HARMONICS] = *ramp;
+            Decorator::Fourier(m) => {
+                fourier(&mut slots, m);
                 0
             }
             Decorator::Track { target, omega } => {
@@ -84,6 +84,16 @@ impl<'a> Writer<'a> {
             Decorator::Accel { value } => {
                 slots[0] = *value;
                 2
+            }
+            Decorator::Residual {
+                base,
+                target,
+                omega,
+            } => {
+                fourier(&mut slots, base);
+                slots[3 + 3 * MAX_HARMONICS] = *target;
+                slots[4 + 3 * MAX_HARMONICS] = *omega;
+                3
             }
         };
         self.word(kind);
@@ -137,30 +147,37 @@ impl<'a> Reader<'a> {
     }
     pub fn decorator(&mut self) -> Result<Decorator, SnapshotError> {
         let kind = self.word();
-        let mut slots = [0.0; 3 + 3 * MAX_HARMONICS];
+        let mut slots = [0.0; DECORATOR_SLOTS];
         for v in &mut slots {
             *v = self.f64();
         }
-        match kind {
-            0 => {
-                let n = slots[1] as usize;
-                if n > MAX_HARMONICS {
-                    return Err(SnapshotError(format!("{n} harmonics")));
-                }
-                let h = MAX_HARMONICS;
-                Ok(Decorator::fourier(
-                    slots[0],
-                    &slots[2..2 + n],
-                    &slots[2 + h..2 + h + n],
-                    &slots[2 + 2 * h..2 + 2 * h + n],
-                )
-                .with_ramp(slots[2 + 3 * h]))
+        let fourier = |slots: &[f64; DECORATOR_SLOTS]| {
+            let n = slots[1] as usize;
+            if n > MAX_HARMONICS {
+                return Err(SnapshotError(format!("{n} harmonics")));
             }
+            let h = MAX_HARMONICS;
+            let mut m = FourierMotion::new(
+                slots[0],
+                &slots[2..2 + n],
+                &slots[2 + h..2 + h + n],
+                &slots[2 + 2 * h..2 + 2 * h + n],
+            );
+            m.ramp = slots[2 + 3 * h];
+            Ok(m)
+        };
+        match kind {
+            0 => Ok(Decorator::Fourier(fourier(&slots)?)),
             1 => Ok(Decorator::Track {
                 target: slots[0],
                 omega: slots[1],
             }),
             2 => Ok(Decorator::Accel { value: slots[0] }),
+            3 => Ok(Decorator::Residual {
+                base: fourier(&slots)?,
+                target: slots[3 + 3 * MAX_HARMONICS],
+                omega: slots[4 + 3 * MAX_HARMONICS],
+            }),
             k => Err(SnapshotError(format!("decorator kind {k}"))),
         }
     }

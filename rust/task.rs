@@ -5,7 +5,7 @@ use nalgebra::{Vector2, Vector4, Vector5};
 
 use crate::hybrid::integrator::Method;
 use crate::model::contact::Contact;
-use crate::model::decorator::Decorator;
+use crate::model::decorator::{Decorator, FourierMotion};
 use crate::model::params::Params;
 use crate::model::trig::Angles;
 use crate::model::walker::{EventKind, Gait, ModelOptions};
@@ -30,6 +30,10 @@ pub enum DecoratorAction {
     Target,
     /// θ̈3 = accel_max · a.
     Accel,
+    /// A residual on the open-loop gait `feedforward` θ_ff(t): δ* = theta3_max · a tracked by
+    /// the critically damped drive around θ_ff (θ3 = θ_ff + δ); the observation gains the
+    /// gait's phase (sin, cos of ω_1 t).
+    Residual,
 }
 
 /// When the agent decides.
@@ -94,6 +98,9 @@ pub struct TaskConfig {
     pub decorator_action: DecoratorAction,
     /// θ̈3 bound [rad/s²] of `DecoratorAction::Accel`.
     pub accel_max: f64,
+    /// The open-loop decorator gait of `DecoratorAction::Residual` (its ramp starts at the
+    /// reset, t = 0).
+    pub feedforward: FourierMotion,
     /// Half-opening of the standing start [rad].
     pub stance_half_angle: f64,
     /// Scale of the uniform reset noise on angles [rad] and rates [rad/s].
@@ -134,6 +141,7 @@ impl Default for TaskConfig {
             theta3_max: 1.2,
             drive_omega: 15.0,
             decorator_action: DecoratorAction::Target,
+            feedforward: FourierMotion::default(),
             accel_max: 100.0,
             stance_half_angle: 0.35,
             reset_noise: 0.01,
@@ -161,7 +169,11 @@ impl TaskConfig {
     }
 }
 
+/// Observation entries of every task ([`OBS_NAMES`]); the residual decorator task appends the
+/// gait's phase ([`PHASE_NAMES`]), up to [`MAX_OBS_DIM`].
 pub const OBS_DIM: usize = 14;
+pub const PHASE_NAMES: [&str; 2] = ["phase_sin", "phase_cos"];
+pub const MAX_OBS_DIM: usize = OBS_DIM + 2;
 
 /// Names of the observation entries (units in the Python docs).
 pub const OBS_NAMES: [&str; OBS_DIM] = [
@@ -182,6 +194,28 @@ pub const OBS_NAMES: [&str; OBS_DIM] = [
 ];
 
 impl TaskConfig {
+    /// Observation entries: 14, or 16 with the residual decorator action's phase.
+    pub fn obs_dim(&self) -> usize {
+        if self.has_phase() {
+            MAX_OBS_DIM
+        } else {
+            OBS_DIM
+        }
+    }
+
+    /// Names of the observation entries.
+    pub fn obs_names(&self) -> Vec<&'static str> {
+        let mut v = OBS_NAMES.to_vec();
+        if self.has_phase() {
+            v.extend(PHASE_NAMES);
+        }
+        v
+    }
+
+    fn has_phase(&self) -> bool {
+        self.actuation == Actuation::Decorator && self.decorator_action == DecoratorAction::Residual
+    }
+
     pub fn act_dim(&self) -> usize {
         match self.actuation {
             Actuation::Impulse => 2,
@@ -234,6 +268,25 @@ impl TaskConfig {
         positive("drive_omega", self.drive_omega)?;
         nonneg("accel_max", self.accel_max)?;
         nonneg("reset_noise", self.reset_noise)?;
+        if self.has_phase() {
+            let ff = &self.feedforward;
+            let finite = std::iter::once(ff.offset)
+                .chain(ff.amp[..ff.n].iter().copied())
+                .chain(ff.omega[..ff.n].iter().copied())
+                .chain(ff.phase[..ff.n].iter().copied())
+                .all(f64::is_finite);
+            let valid =
+                ff.n > 0 && finite && ff.omega[0] > 0.0 && ff.ramp.is_finite() && ff.ramp >= 0.0;
+            if !valid {
+                return Err(ConfigError {
+                    field: "feedforward",
+                    message: "decorator_action 'residual' needs a feed-forward gait: finite \
+                              offset, amp, omega, phase with at least one harmonic, omega[0] > 0 \
+                              [rad/s] (its phase is observed), ramp ≥ 0 [s]"
+                        .into(),
+                });
+            }
+        }
         if !(self.stance_half_angle.is_finite()
             && self.stance_half_angle > 0.0
             && self.stance_half_angle < 1.4)
@@ -313,6 +366,8 @@ pub struct TaskEnv {
     pub energy: f64,
     /// Energy counter of the ledger at the previous step [J].
     e_prev: f64,
+    /// ω_1 of the residual task's feed-forward gait (its phase ω_1 t is observed) [rad/s].
+    phase_rate: f64,
 }
 
 /// One step's outputs for one env.
@@ -354,6 +409,11 @@ impl TaskEnv {
             s_prev: 0.0,
             energy: 0.0,
             e_prev: 0.0,
+            phase_rate: if cfg.has_phase() {
+                cfg.feedforward.omega[0]
+            } else {
+                0.0
+            },
         }
     }
 
@@ -396,9 +456,17 @@ impl TaskEnv {
             _ => {
                 let alpha = cfg.stance_half_angle + noise * self.rng.symmetric();
                 let th3 = noise * self.rng.symmetric();
-                let q = Vector5::new(0.0, 0.0, gamma + alpha, gamma - alpha, th3);
+                let mut q = Vector5::new(0.0, 0.0, gamma + alpha, gamma - alpha, th3);
+                let mut qd = Vector5::zeros();
+                if cfg.has_phase() {
+                    // On the gait's motion at t = 0 (at rest at its offset when it ramps in),
+                    // the residual δ = th3.
+                    let (th, thd) = cfg.feedforward.exact(0.0);
+                    q[4] += th;
+                    qd[4] = thd;
+                }
                 self.sim
-                    .set_state([Contact::Stick, Contact::Stick], &q, &Vector5::zeros(), 0.0);
+                    .set_state([Contact::Stick, Contact::Stick], &q, &qd, 0.0);
             }
         }
         self.sim.set_decorator(match cfg.decorator_action {
@@ -407,6 +475,11 @@ impl TaskEnv {
                 omega: cfg.drive_omega,
             },
             DecoratorAction::Accel => Decorator::Accel { value: 0.0 },
+            DecoratorAction::Residual => Decorator::Residual {
+                base: cfg.feedforward,
+                target: self.sim.q()[4] - cfg.feedforward.exact(self.sim.z.t).0,
+                omega: cfg.drive_omega,
+            },
         });
         self.sim.reset_ledger();
         self.s0 = self.hip_s();
@@ -491,6 +564,12 @@ impl TaskEnv {
         for (o, v) in out.iter_mut().zip(vals) {
             *o = v as f32;
         }
+        if out.len() > OBS_DIM {
+            // The residual task: the feed-forward gait's phase ω_1 t.
+            let phase = self.phase_rate * self.sim.z.t;
+            out[OBS_DIM] = phase.sin() as f32;
+            out[OBS_DIM + 1] = phase.cos() as f32;
+        }
     }
 
     /// One control step: apply the (clipped) action, advance by control_dt, score it.
@@ -523,6 +602,11 @@ impl TaskEnv {
                     },
                     DecoratorAction::Accel => Decorator::Accel {
                         value: cfg.accel_max * a,
+                    },
+                    DecoratorAction::Residual => Decorator::Residual {
+                        base: cfg.feedforward,
+                        target: cfg.theta3_max * a,
+                        omega: cfg.drive_omega,
                     },
                 };
             }
@@ -742,11 +826,22 @@ mod tests {
             }
             (sim.status, kinds)
         };
+        // `flag` goes on through the violation; when a foot's λ_n then reaches zero while it
+        // still needs a tangential force, neither sticking (it would pull) nor leaving (it
+        // would accelerate into the ground) is consistent: the contact must slide, `slip`,
+        // later than `fail`'s.
         let (status, kinds) = run(FrictionPolicy::Flag);
-        assert_ne!(status, Some(Failure::Slip));
-        assert!(kinds.contains(&EventKind::FrictionViolation), "{kinds:?}");
-        let (status, kinds) = run(FrictionPolicy::Fail);
-        assert_eq!(status, Some(Failure::Slip), "{kinds:?}");
-        assert!(!kinds.contains(&EventKind::FrictionViolation));
+        let violation = kinds
+            .iter()
+            .position(|k| *k == EventKind::FrictionViolation)
+            .unwrap_or_else(|| panic!("{kinds:?}"));
+        assert!(
+            status != Some(Failure::Slip) || kinds.len() > violation + 1,
+            "{kinds:?}"
+        );
+        let (status, fail_kinds) = run(FrictionPolicy::Fail);
+        assert_eq!(status, Some(Failure::Slip), "{fail_kinds:?}");
+        assert!(!fail_kinds.contains(&EventKind::FrictionViolation));
+        assert!(fail_kinds.len() < kinds.len());
     }
 }

@@ -101,7 +101,18 @@ class Params:
 @final
 class Simulator:
     """N walkers driven directly: set a hybrid state, prescribe the decorator, apply hip
-    impulses, advance through every event."""
+    impulses, advance through every event.
+
+    ``decorator_mount``: where the decorator's drive reacts (MODEL.md §8). "hip" (the paper's
+    model, MODEL.md §2–3): on nothing inside the system; "leg_a" / "leg_b": a torque between
+    the decorator and that leg, whose generalized force Q3 (e_θ3 − e_θk) turns the leg; its
+    power is Q3 (θ̇3 − θ̇k) (the ledger's ``drive_work``). With m_torso = 0 every mount is the
+    4-DOF model.
+
+    ``zeno_speed`` [m/s] (None: the core's default, 1e-3): a foot that would leave an impact
+    slower than this normal speed is kept down instead (Zeno rest, MODEL.md §4; the event's
+    ``zeno`` flag); 0 turns the rule off, leaving the plastic map's complementarity alone.
+    """
 
     def __new__(
         cls,
@@ -118,13 +129,19 @@ class Simulator:
         num_threads: int | None = None,
         fall_height: float = 0.4,
         max_events: int = 64,
+        decorator_mount: str = "hip",
+        zeno_speed: float | None = None,
     ) -> Simulator: ...
     @property
     def num_envs(self) -> int: ...
     def set_state(self, mode: str | Sequence[str], q: ArrayLike, qd: ArrayLike, t: float = 0.0) -> None:
         """Sets the hybrid state: support mode per env ("A", "B", "DS"), extended q and q̇ (N, 5)."""
-    def set_decorator_fourier(self, offset: ArrayLike, amp: ArrayLike, omega: ArrayLike, phase: ArrayLike) -> None:
-        """θ3(t) = offset + Σ_k amp_k sin(omega_k t + phase_k): (N,), (N, K) × 3."""
+    def set_decorator_fourier(
+        self, offset: ArrayLike, amp: ArrayLike, omega: ArrayLike, phase: ArrayLike, ramp: float = 0.0
+    ) -> None:
+        """θ3(t) = offset + ρ(t) Σ_k amp_k sin(omega_k t + phase_k): (N,), (N, K) × 3, K ≤ 8;
+        ρ ramps the oscillation in over [0, ramp] s of simulation time (quintic smoothstep;
+        ρ = 1 from then on, and always with ramp = 0)."""
     def set_decorator_target(self, target: ArrayLike, omega: float = 15.0) -> None:
         """Critically damped tracking of `target` (N,) [rad] with bandwidth `omega` [rad/s]."""
     def set_decorator_accel(self, accel: ArrayLike) -> None:
@@ -153,7 +170,22 @@ class Simulator:
     def status(self) -> list[str]:
         """"ok" or the failure name (MODEL.md §4), per env."""
     def events(self) -> list[list[dict[str, Any]]]:
-        """Events of the last call to advance/apply_hip_impulse, per env."""
+        """Events of the last call to advance/apply_hip_impulse, per env. Each event is a dict:
+
+        - ``type``: "touchdown", "hip_impulse", "liftoff", "slip_start", "slip_stop",
+          "friction_violation", "friction_restored" or a failure name (MODEL.md §4);
+        - ``t`` [s]; ``foot``: "A", "B" or None;
+        - ``feet_before``, ``feet_after``: the contact states (A, B) ("off", "stick",
+          "slide+", "slide-");
+        - ``impulse``: ((Λ_t, Λ_n) of A, of B) in the slope frame [N s] for impulsive events,
+          the contact forces λ [N] for continuous ones;
+        - ``ke_minus``, ``ke_plus`` [J]; ``work_hip``: P·(v_hip⁻ + v_hip⁺)/2 [J];
+        - ``drive_impulse``: Λ3 = D_3f Δq̇_f [N m s]; ``drive_work``: Λ3 (θ̇3 − (θ̇k⁻ + θ̇k⁺)/2)
+          [J] (θ̇k = 0 with the hip mount, MODEL.md §8);
+        - ``loss``: energy the event dissipates [J]; ``zeno``: a foot was kept down (Zeno rest);
+        - ``feet_s``: (s_A, s_B), the feet's positions along the slope s = t·p at the event [m]
+          (positions do not jump): where a foot lifts off or touches down (MODEL.md §9).
+        """
     def energy(self) -> dict[str, NDArray[np.float64]]:
         """Kinetic and potential energy and the ledger, each (N,) [J]."""
     def contact_forces(self) -> NDArray[np.float64]:
@@ -198,7 +230,8 @@ class TaskBatch:
         """One control step of every env. Actions (N, act_dim) are clipped to [−1, 1].
         Returns (obs, reward, terminated, info)."""
     def events(self) -> list[list[dict[str, Any]]]:
-        """Events of the last step, per env."""
+        """Events of the last step, per env (the keys of :meth:`Simulator.events`, ``feet_s``
+        included)."""
     def observe(self) -> NDArray[np.float32]:
         """The current observation of every env (a fresh array)."""
     def get_state(self) -> NDArray[np.uint64]:

@@ -21,6 +21,10 @@ Conventions (``MODEL.md`` §1)
 - Contact state of a foot: ``"off"``, ``"stick"``, ``"slide+"``, ``"slide-"`` (sliding with
   sign(v_t) = ±1, Coulomb force λ_t = −μ λ_n sign(v_t)). Feet are always ordered (A, B);
   λ and Λ are (2, 2) arrays, row k = foot k, columns (tangential, normal) in the slope frame.
+- Where the decorator's drive reacts (``MODEL.md`` §8): ``mount`` = ``"hip"`` (the paper's
+  model, §2–3, the default of every function), ``"leg_a"`` or ``"leg_b"``. The drive's
+  generalized force is Q3 B with B = e_θ3 (hip) or B = e_θ3 − e_θk (mount leg k, θk = θ1 for
+  A, θ2 for B); eliminating Q3, row θk of every contact and impact system is row θk + row θ3.
 
 Why some things are done the way they are
 -----------------------------------------
@@ -79,6 +83,9 @@ FEET = ("A", "B")
 CONTACT_STATES = ("off", "stick", "slide+", "slide-")
 _FREE = slice(0, 4)  # f: the free coordinates (x_A, y_A, θ1, θ2)
 _TH3 = 4  # index of the prescribed decorator angle θ3
+#: Where the decorator's drive reacts (MODEL.md §8) → the index of the coordinate θk whose row
+#: gains row θ3 (None: the hip, the drive reacts on nothing inside the system).
+MOUNTS = {"hip": None, "leg_a": 2, "leg_b": 3}
 
 
 def check_params(p):
@@ -146,6 +153,13 @@ def _check_foot(foot):
 def _check_states(feet):
     if len(feet) != 2 or any(s not in CONTACT_STATES for s in feet):
         raise ValueError(f"feet must be two of {CONTACT_STATES}, got {feet!r}")
+
+
+def _mount_row(mount):
+    """Index k of the mount leg's angle θk (2: θ1, 3: θ2), None on the hip."""
+    if mount not in MOUNTS:
+        raise ValueError(f"mount must be one of {tuple(MOUNTS)}, got {mount!r}")
+    return MOUNTS[mount]
 
 
 # ---------------------------------------------------------------------------------------
@@ -228,7 +242,7 @@ def _other(foot):
 
 
 # ---------------------------------------------------------------------------------------
-# Continuous dynamics (MODEL.md §2):  D(q) q̈ + h(q, q̇) + G(q) = J_cᵀ λ + Q3 e3
+# Continuous dynamics (MODEL.md §2, §8):  D(q) q̈ + h(q, q̇) + G(q) = J_cᵀ λ + Q3 B
 # ---------------------------------------------------------------------------------------
 
 
@@ -327,6 +341,32 @@ def energy(p, q, qd):
     return float(kinetic), float(potential)
 
 
+def drive_direction(mount="hip"):
+    """B: the direction of the drive's generalized force Q3 B (MODEL.md §8), a 5-vector.
+
+    B = e_θ3 on the hip (the drive reacts on nothing inside the system); B = e_θ3 − e_θk with
+    the drive mounted on leg k (a torque between the decorator and that leg).
+    """
+    k = _mount_row(mount)
+    B = np.zeros(5)
+    B[_TH3] = 1.0
+    if k is not None:
+        B[k] = -1.0
+    return B
+
+
+def drive_power(qd, Q3, mount="hip"):
+    """Power of the decorator drive, Q3 B·q̇ = Q3 (θ̇3 − θ̇k) (θ̇k = 0 on the hip), MODEL.md §8."""
+    return float(Q3 * (drive_direction(mount) @ _vector(qd)))
+
+
+def impact_drive_work(qd_minus, qd_plus, Lam3, mount="hip"):
+    """Work of the drive at an impact, Λ3 (θ̇3 − (θ̇k⁻ + θ̇k⁺)/2) (θ̇3 does not jump; θ̇k = 0
+    on the hip), MODEL.md §3, §8: the drive impulse Λ3 B times the mean velocity across it."""
+    B = drive_direction(mount)
+    return float(Lam3 * (B @ (0.5 * (_vector(qd_minus) + _vector(qd_plus)))))
+
+
 def _slide_sign(state):
     return {"slide+": 1.0, "slide-": -1.0}[state]
 
@@ -373,7 +413,7 @@ def _forces_per_foot(p, x, unknowns):
     return lam
 
 
-def contact_accelerations(p, q, qd, theta3_dd, feet):
+def contact_accelerations(p, q, qd, theta3_dd, feet, mount="hip"):
     """Accelerations, ground forces and decorator drive force in contact state ``feet``.
 
     Solves the KKT system of MODEL.md §2 with θ3 prescribed (θ̈3 = ``theta3_dd``):
@@ -385,10 +425,17 @@ def contact_accelerations(p, q, qd, theta3_dd, feet):
 
         Q3 = D_3f q̈_f + D_33 θ̈3 + h_3 + G_3
 
-    (the contact Jacobians have no θ3 column). Returns (q̈ (5,), λ (2, 2), Q3) with
-    q̈[4] = θ̈3 and λ[k] = (λ_t, λ_n) of foot k, zero for a foot that is off.
+    (the contact Jacobians have no θ3 column). With the drive mounted on leg k (``mount``
+    ``"leg_a"``: k = θ1, ``"leg_b"``: k = θ2; MODEL.md §8) the drive force is Q3 (e_θ3 − e_θk);
+    eliminating Q3 with the line above, row θk of the first block becomes row θk + row θ3:
+
+        (D_kf + D_3f) q̈_f − (W λ)_k = −(D_k3 + D_33) θ̈3 − (h_k + h_3) − (G_k + G_3).
+
+    Returns (q̈ (5,), λ (2, 2), Q3) with q̈[4] = θ̈3 and λ[k] = (λ_t, λ_n) of foot k, zero for
+    a foot that is off.
     """
     _check_states(feet)
+    k = _mount_row(mount)
     q, qd = _vector(q), _vector(qd)
     D = mass_matrix(p, q)
     h = coriolis(p, q, qd)
@@ -408,20 +455,24 @@ def contact_accelerations(p, q, qd, theta3_dd, feet):
     K[:4, 4:] = -W[f, :]
     K[4:, :4] = C[:, f]
     rhs = np.concatenate([-D[f, _TH3] * theta3_dd - h[f] - G[f], -np.array(bias, dtype=float)])
+    if k is not None:  # MODEL.md §8: row θk + row θ3 (W's θ3 row is zero: feet have no θ3)
+        K[k, :4] = D[k, f] + D[_TH3, f]
+        K[k, 4:] = -(W[k, :] + W[_TH3, :])
+        rhs[k] = -(D[k, _TH3] + D[_TH3, _TH3]) * theta3_dd - (h[k] + h[_TH3]) - (G[k] + G[_TH3])
     x = np.linalg.solve(K, rhs)
     qdd = np.append(x[:4], theta3_dd)
     Q3 = D[_TH3, f] @ qdd[f] + D[_TH3, _TH3] * theta3_dd + h[_TH3] + G[_TH3]
     return qdd, _forces_per_foot(p, x[4:], unknowns), float(Q3)
 
 
-def guards(p, q, qd, theta3_dd, feet):
+def guards(p, q, qd, theta3_dd, feet, mount="hip"):
     """The guard functions s_i of MODEL.md §4 at one state.
 
     Keys: ``h_A``, ``h_B`` (foot heights n·p), ``ds_BA`` (s_B − s_A: the ``legs_crossed``
     guard), ``hip_height`` (n·hip: the ``fall`` guard), ``v_t_A``, ``v_t_B`` (tangential
     foot velocities t·J_k q̇: the slide → stick guard); ``lam_n_A``/``lam_n_B`` for each foot
     in contact (the ``liftoff`` guard) and ``friction_margin_A``/``_B`` = μλ_n − |λ_t| for
-    each sticking foot (the stick → slide guard).
+    each sticking foot (the stick → slide guard). ``mount``: see ``contact_accelerations``.
     """
     _check_states(feet)
     q, qd = _vector(q), _vector(qd)
@@ -435,7 +486,7 @@ def guards(p, q, qd, theta3_dd, feet):
     }
     for foot in FEET:
         out[f"v_t_{foot}"] = float(t @ foot_jacobian(p, q, foot) @ qd)
-    _, lam, _ = contact_accelerations(p, q, qd, theta3_dd, feet)
+    _, lam, _ = contact_accelerations(p, q, qd, theta3_dd, feet, mount)
     for k, (foot, state) in enumerate(zip(FEET, feet)):
         if state != "off":
             out[f"lam_n_{foot}"] = float(lam[k, 1])
@@ -444,12 +495,54 @@ def guards(p, q, qd, theta3_dd, feet):
     return out
 
 
+def consistent_contacts(p, q, qd, theta3_dd, on_ground, mount="hip", tol=1e-9):
+    """Acceleration-level complementarity of MODEL.md §4, by brute force: every contact state
+    of the feet in ``on_ground`` (a subset of ``FEET``; the others stay off) consistent at
+    (q, q̇) with θ̈3 = ``theta3_dd``. A foot
+      - sticks when it is at rest along the ground (|v_t| ≤ 1e-8 m/s), λ_n ≥ 0 and
+        |λ_t| ≤ μλ_n;
+      - slides with σ when λ_n ≥ 0 and it moves that way (σ v_t > 0), or, at rest, accelerates
+        that way (σ a_t ≥ 0);
+      - leaves when its normal acceleration a_n ≥ 0.
+    Inequalities hold to ``tol`` × (M g for forces, g for accelerations). More than one
+    consistent state is an ambiguous (Painlevé) case; none, an inconsistent one. Returns the
+    list of consistent (state_A, state_B), in the order tried.
+    """
+    for foot in on_ground:
+        _check_foot(foot)
+    q, qd = _vector(q), _vector(qd)
+    t, n = slope_frame(p)
+    force_tol, accel_tol = tol * total_mass(p) * p["g"], tol * p["g"]
+    options = [("stick", "slide+", "slide-", "off") if foot in on_ground else ("off",) for foot in FEET]
+    found = []
+    for feet in product(*options):
+        qdd, lam, _ = contact_accelerations(p, q, qd, theta3_dd, feet, mount)
+        ok = True
+        for k, (foot, state) in enumerate(zip(FEET, feet)):
+            if foot not in on_ground:
+                continue
+            v_t = t @ foot_jacobian(p, q, foot) @ qd
+            acc = foot_jacobian(p, q, foot) @ qdd + foot_velocity_derivative(p, q, qd, foot)
+            if state == "off":
+                ok &= n @ acc >= -accel_tol
+            elif state == "stick":
+                ok &= abs(v_t) <= 1e-8 and lam[k, 1] >= -force_tol
+                ok &= abs(lam[k, 0]) <= p["mu"] * lam[k, 1] + force_tol
+            else:
+                sigma = _slide_sign(state)
+                ok &= lam[k, 1] >= -force_tol
+                ok &= sigma * v_t > 0 if abs(v_t) > 1e-8 else sigma * (t @ acc) >= -accel_tol
+        if ok:
+            found.append(feet)
+    return found
+
+
 # ---------------------------------------------------------------------------------------
 # Discrete dynamics (MODEL.md §3): the plastic impact map
 # ---------------------------------------------------------------------------------------
 
 
-def impact_map(p, q, qd_minus, staying, P=(0.0, 0.0)):
+def impact_map(p, q, qd_minus, staying, P=(0.0, 0.0), mount="hip"):
     """Plastic impact for a given set S of staying feet (``staying`` = (state_A, state_B)).
 
         D_ff (q̇_f⁺ − q̇_f⁻) = J_hip,fᵀ P + W Λ_S,   C q̇⁺ = 0,   θ̇3⁺ = θ̇3⁻
@@ -460,28 +553,39 @@ def impact_map(p, q, qd_minus, staying, P=(0.0, 0.0)):
         [ D_ff  −W ] [ q̇_f⁺ ]   [ D_ff q̇_f⁻ + J_hip,fᵀ P ]
         [ C      0 ] [ Λ    ] = [ 0                       ]
 
+    With the drive mounted on leg k (MODEL.md §8) its impulse Λ3 (e_θ3 − e_θk) reacts on θk;
+    eliminating Λ3 = D_3f Δq̇_f, row θk becomes row θk + row θ3:
+
+        (D_kf + D_3f) Δq̇_f = (J_hip,fᵀ P + W Λ_S)_k   (J_hip and W have no θ3 entry).
+
     Returns (q̇⁺ (5,), Λ (2, 2) per foot (Λ_t, Λ_n), Λ3 = D_3f Δq̇_f: the drive impulse that
-    keeps θ̇3 unchanged).
+    keeps θ̇3 unchanged; its work is ``impact_drive_work``).
     """
     _check_states(staying)
+    k = _mount_row(mount)
     q, qd_minus = _vector(q), _vector(qd_minus)
     D = mass_matrix(p, q)
     C, W, unknowns = _assemble_contacts(p, q, staying)
     f = _FREE
     nc = C.shape[0]
+    generalized_P = hip_jacobian(p, q).T @ np.asarray(P, float)  # J_hipᵀ P, 5-vector
     K = np.zeros((4 + nc, 4 + nc))
     K[:4, :4] = D[f, f]
     K[:4, 4:] = -W[f, :]
     K[4:, :4] = C[:, f]
-    rhs = np.concatenate([D[f, f] @ qd_minus[f] + hip_jacobian(p, q)[:, f].T @ np.asarray(P, float),
-                          np.zeros(nc)])
+    rhs = np.concatenate([D[f, f] @ qd_minus[f] + generalized_P[f], np.zeros(nc)])
+    if k is not None:  # MODEL.md §8: row θk + row θ3
+        K[k, :4] = D[k, f] + D[_TH3, f]
+        K[k, 4:] = -(W[k, :] + W[_TH3, :])
+        rhs[k] = (D[k, f] + D[_TH3, f]) @ qd_minus[f] + generalized_P[k] + generalized_P[_TH3]
     x = np.linalg.solve(K, rhs)
     qd_plus = np.append(x[:4], qd_minus[_TH3])
     Lam3 = D[_TH3, f] @ (qd_plus[f] - qd_minus[f])
     return qd_plus, _forces_per_foot(p, x[4:], unknowns), float(Lam3)
 
 
-def choose_impact(p, q, qd_minus, candidates_feet, P=(0.0, 0.0), contact="coulomb", tol=1e-10):
+def choose_impact(p, q, qd_minus, candidates_feet, P=(0.0, 0.0), contact="coulomb", tol=1e-10,
+                  mount="hip"):
     """Brute-force complementarity of MODEL.md §3 over every set S ⊆ ``candidates_feet``.
 
     For each S (largest first) and each stick/slide± choice of its feet (``contact="stick"``:
@@ -493,12 +597,16 @@ def choose_impact(p, q, qd_minus, candidates_feet, P=(0.0, 0.0), contact="coulom
     The answer is the consistent choice of the largest S. Choices giving the same q̇⁺
     (e.g. stick exactly on the cone and slide with v_t⁺ = 0) are one outcome.
 
-    Returns dict(kind, staying, qd_plus, Lam, Lam3, all_consistent, reason):
+    ``mount``: where the decorator's drive reacts (``impact_map``).
+
+    Returns dict(kind, staying, qd_plus, Lam, Lam3, drive_work, all_consistent, reason):
     kind = ``"ok"``; ``"flight"`` (the accepted S is empty); ``"slip"`` (``contact="stick"``
     and only a sliding contact would be consistent); ``"painleve"`` (no consistent choice at
     all, or several distinct outcomes for the largest S: ambiguous). ``all_consistent`` lists
-    the ``staying`` tuple of every consistent choice, in the order tried.
+    the ``staying`` tuple of every consistent choice, in the order tried. ``drive_work`` is
+    ``impact_drive_work`` of the outcome.
     """
+    _mount_row(mount)
     if contact not in ("coulomb", "stick"):
         raise ValueError(f"contact must be 'coulomb' or 'stick', got {contact!r}")
     for foot in candidates_feet:
@@ -513,7 +621,7 @@ def choose_impact(p, q, qd_minus, candidates_feet, P=(0.0, 0.0), contact="coulom
                 for choice in product(modes, repeat=size):
                     state = dict(zip(subset, choice))
                     staying = tuple(state.get(foot, "off") for foot in FEET)
-                    qd_plus, Lam, Lam3 = impact_map(p, q, qd_minus, staying, P)
+                    qd_plus, Lam, Lam3 = impact_map(p, q, qd_minus, staying, P, mount)
                     ok = True
                     for k, foot in enumerate(FEET):
                         v_t, v_n = _contact_rows(p, q, foot) @ qd_plus
@@ -533,7 +641,7 @@ def choose_impact(p, q, qd_minus, candidates_feet, P=(0.0, 0.0), contact="coulom
     modes = ("stick", "slide+", "slide-") if contact == "coulomb" else ("stick",)
     found = try_choices(modes, friction_cone=True)
     result = {"kind": None, "staying": None, "qd_plus": None, "Lam": None, "Lam3": None,
-              "all_consistent": [c[1] for c in found], "reason": ""}
+              "drive_work": None, "all_consistent": [c[1] for c in found], "reason": ""}
     if not found:
         if contact == "stick" and try_choices(("stick",), friction_cone=False):
             result.update(kind="slip", reason="a staying foot would have to leave the friction cone")
@@ -552,20 +660,21 @@ def choose_impact(p, q, qd_minus, candidates_feet, P=(0.0, 0.0), contact="coulom
         return result
     _, staying, qd_plus, Lam, Lam3 = outcomes[0]
     result.update(kind="flight" if top == 0 else "ok", staying=staying, qd_plus=qd_plus,
-                  Lam=Lam, Lam3=Lam3)
+                  Lam=Lam, Lam3=Lam3, drive_work=impact_drive_work(qd_minus, qd_plus, Lam3, mount))
     return result
 
 
 # ---------------------------------------------------------------------------------------
-# Single-support flow and the compass-gait step map
+# Flows (single support; any fixed contact state) and the compass-gait step map
 # ---------------------------------------------------------------------------------------
 
 
-def simulate_swing(p, q0, qd0, stance, t_end, theta3=None, rtol=1e-11, atol=1e-12):
+def simulate_swing(p, q0, qd0, stance, t_end, theta3=None, rtol=1e-11, atol=1e-12, mount="hip"):
     """Single support: ``stance`` foot sticking, the other foot off (MODEL.md §2, §4).
 
     Integrated by ``solve_ivp`` (DOP853) in the reduced state (θ1, θ2, θ3, θ̇1, θ̇2, θ̇3, W)
-    with the stance foot as a fixed anchor, W = ∫ Q3 θ̇3 dt the work of the decorator drive.
+    with the stance foot as a fixed anchor, W = ∫ Q3 (θ̇3 − θ̇k) dt the work of the decorator
+    drive (``drive_power``; θ̇k = 0 with ``mount="hip"``, MODEL.md §8).
     θ3: ``theta3=None`` holds θ̈3 = 0 (θ̇3 = θ̇3(0): with θ̇3(0) = 0 the decorator is locked
     and the swing is passive); otherwise ``theta3(t) -> (θ3, θ̇3, θ̈3)`` prescribes it (the
     values of ``q0[4]``, ``qd0[4]`` are then taken from ``theta3(0)``).
@@ -580,6 +689,7 @@ def simulate_swing(p, q0, qd0, stance, t_end, theta3=None, rtol=1e-11, atol=1e-1
     ts (N,), qs (N, 5), qds (N, 5): the trajectory at the integrator's steps).
     """
     _check_foot(stance)
+    _mount_row(mount)
     q0, qd0 = _vector(q0).copy(), _vector(qd0).copy()
     swing = _other(stance)
     feet = ("stick", "off") if stance == "A" else ("off", "stick")
@@ -611,8 +721,8 @@ def simulate_swing(p, q0, qd0, stance, t_end, theta3=None, rtol=1e-11, atol=1e-1
 
     def rhs(t, y):
         q, qd, th3dd = extended(t, y)
-        qdd, _, Q3 = contact_accelerations(p, q, qd, th3dd, feet)
-        return [qd[2], qd[3], qd[4], qdd[2], qdd[3], th3dd, Q3 * qd[4]]
+        qdd, _, Q3 = contact_accelerations(p, q, qd, th3dd, feet, mount)
+        return [qd[2], qd[3], qd[4], qdd[2], qdd[3], th3dd, drive_power(qd, Q3, mount)]
 
     def swing_lead(t, y):
         r = points(p, extended(t, y)[0])
@@ -650,7 +760,53 @@ def simulate_swing(p, q0, qd0, stance, t_end, theta3=None, rtol=1e-11, atol=1e-1
             "drive_work": float(ys[6, -1]), "ts": ts, "qs": np.array(qs), "qds": np.array(qds)}
 
 
-def compass_step_map(p, x_post):
+def simulate_flow(p, q0, qd0, feet, t_end, theta3=None, rtol=1e-11, atol=1e-12, mount="hip"):
+    """The flow in one fixed contact state ``feet`` (any stick/slide±/off per foot), no events.
+
+    Integrated by ``solve_ivp`` (DOP853) in the extended state (q, q̇, W, W_f), q̈ from
+    ``contact_accelerations``; W = ∫ Q3 (θ̇3 − θ̇k) dt is the drive's work (``drive_power``)
+    and W_f = ∫ Σ_sliding λ_t v_t dt the work of sliding friction (≤ 0 while each sliding foot
+    keeps the slip direction its state assumes). ``theta3`` as in ``simulate_swing``.
+
+    The contacts hold at acceleration level only, so the constraints drift by the
+    integrator's error (the fast path projects them back): meant for short windows that the
+    caller knows to be free of events. Sliding is where this is needed: in single support on
+    a sticking foot ``simulate_swing`` is the drift-free form.
+
+    Returns dict(t, q, qd (end state), drive_work, friction_work, ts (N,), qs (N, 5),
+    qds (N, 5)).
+    """
+    _check_states(feet)
+    _mount_row(mount)
+    q0, qd0 = _vector(q0).copy(), _vector(qd0).copy()
+    if theta3 is not None:
+        q0[4], qd0[4], _ = theta3(0.0)
+    t_hat, _ = slope_frame(p)
+
+    def rhs(t, y):
+        q, qd = y[0:5].copy(), y[5:10].copy()
+        th3dd = 0.0
+        if theta3 is not None:
+            q[4], qd[4], th3dd = theta3(t)
+        qdd, lam, Q3 = contact_accelerations(p, q, qd, th3dd, feet, mount)
+        friction_power = sum(lam[k, 0] * (t_hat @ foot_jacobian(p, q, foot) @ qd)
+                             for k, (foot, state) in enumerate(zip(FEET, feet))
+                             if state.startswith("slide"))
+        return np.concatenate([qd, qdd, [drive_power(qd, Q3, mount), friction_power]])
+
+    y0 = np.concatenate([q0, qd0, [0.0, 0.0]])
+    sol = solve_ivp(rhs, (0.0, t_end), y0, method="DOP853", rtol=rtol, atol=atol)
+    if sol.status < 0:
+        raise RuntimeError(f"integration failed: {sol.message}")
+    qs, qds = sol.y[0:5].T.copy(), sol.y[5:10].T.copy()
+    if theta3 is not None:
+        for i, t in enumerate(sol.t):
+            qs[i, 4], qds[i, 4], _ = theta3(t)
+    return {"t": float(sol.t[-1]), "q": qs[-1], "qd": qds[-1], "drive_work": float(sol.y[10, -1]),
+            "friction_work": float(sol.y[11, -1]), "ts": sol.t, "qs": qs, "qds": qds}
+
+
+def compass_step_map(p, x_post, mount="hip"):
     """Goswami's step-to-step map of the compass gait (MODEL.md §6).
 
     x = (θ_stance, θ_swing, θ̇_stance, θ̇_swing) just after a touchdown, stance = A, swing = B.
@@ -658,15 +814,17 @@ def compass_step_map(p, x_post):
     S = {B} sticking and A leaving (Goswami's model; whether that is the consistent set is
     ``choose_impact``'s business, checked in the tests). Relabel: B is the new stance leg,
     x_next = (θ2⁺, θ1⁺, θ̇2⁺, θ̇1⁺) (equal legs: foot → COM is a on both).
+    The decorator is held still (θ̇3 = θ̈3 = 0); with a decorator mass, ``mount`` says where
+    its drive reacts (MODEL.md §8).
     Returns (x_next (4,), step_time); raises ``RuntimeError`` if no touchdown within 20 √(l/g).
     """
     x_post = _vector(x_post, 4)
     q = np.array([0.0, 0.0, x_post[0], x_post[1], 0.0])
     qd = np.array([0.0, 0.0, x_post[2], x_post[3], 0.0])
-    res = simulate_swing(p, q, qd, "A", 20.0 * np.sqrt(leg_length(p) / p["g"]))
+    res = simulate_swing(p, q, qd, "A", 20.0 * np.sqrt(leg_length(p) / p["g"]), mount=mount)
     if res["t_touchdown"] is None:
         raise RuntimeError("compass step: no touchdown of the swing foot")
     q_minus = res["q"]
-    qd_plus, _, _ = impact_map(p, q_minus, res["qd"], ("off", "stick"))
+    qd_plus, _, _ = impact_map(p, q_minus, res["qd"], ("off", "stick"), mount=mount)
     x_next = np.array([q_minus[3], q_minus[2], qd_plus[3], qd_plus[2]])
     return x_next, res["t_touchdown"]

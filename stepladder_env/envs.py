@@ -42,12 +42,21 @@ OBSERVATION: tuple[tuple[str, str, str, float, float], ...] = (
     ("slide_a", "sliding direction of foot A: ±1 sliding forward/backward, 0 otherwise", "–", -1.0, 1.0),
     ("slide_b", "sliding direction of foot B", "–", -1.0, 1.0),
 )
+#: Appended with decorator_action="residual": the feed-forward gait's phase ω_1 t.
+PHASE_OBSERVATION: tuple[tuple[str, str, str, float, float], ...] = (
+    ("phase_sin", "sin(ω_1 t) of the feed-forward gait (decorator_action='residual')", "–", -1.0, 1.0),
+    ("phase_cos", "cos(ω_1 t) of the feed-forward gait", "–", -1.0, 1.0),
+)
 
 
-def observation_space() -> spaces.Box:
-    """The Box of one observation (float32, bounds from :data:`OBSERVATION`)."""
-    low = np.array([row[3] for row in OBSERVATION], dtype=np.float32)
-    high = np.array([row[4] for row in OBSERVATION], dtype=np.float32)
+def observation_space(obs_dim: int = len(OBSERVATION)) -> spaces.Box:
+    """The Box of one observation (float32, bounds from :data:`OBSERVATION`, then
+    :data:`PHASE_OBSERVATION` for the residual decorator task's 16 entries)."""
+    rows = (OBSERVATION + PHASE_OBSERVATION)[:obs_dim]
+    if len(rows) != obs_dim:
+        raise ValueError(f"`obs_dim` must be {len(OBSERVATION)} or {len(rows)}, got {obs_dim}")
+    low = np.array([row[3] for row in rows], dtype=np.float32)
+    high = np.array([row[4] for row in rows], dtype=np.float32)
     return spaces.Box(low, high, dtype=np.float32)
 
 
@@ -144,7 +153,7 @@ class StepladderEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         #: The resolved task config (every key, with the physical parameters under "params").
         self.config: dict[str, Any] = self._batch.config
         self.params = _core.Params.from_dict(self.config["params"])
-        self.observation_space = observation_space()
+        self.observation_space = observation_space(self._batch.obs_dim)
         self.action_space = action_space(self._batch.act_dim)
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.config["control_dt"]}
         self.render_mode = render_mode
@@ -311,6 +320,7 @@ _COMMON_DOC = """
     | `gait` | see above | – | "stepladder" (A stays behind B) or "compass" (legs alternate) |
     | `contact` | "coulomb" | – | "coulomb" (feet stick or slide) or "stick" (always stick) |
     | `friction` | "flag" | – | with contact="stick": "flag" (count violations) or "fail" (end in `slip`) |
+    | `decorator_mount` | see above | – | where the decorator's drive reacts (MODEL.md §8): "hip", "leg_b", "leg_a" |
     | `control_dt` | 0.05 | s | control period |
     | `impulse_max` | 3.0 | N s | hip impulse P = impulse_max · action (impulse actuation) |
     | `theta3_max` | 1.2 | rad | decorator target θ3* = theta3_max · action |

@@ -186,7 +186,9 @@ class StepladderVecEnv(VecEnv):
         self._elapsed = np.zeros(int(num_envs), dtype=np.int64)
         self._actions: NDArray[Any] | None = None
         self._renderer: WalkerRenderer | None = None
-        super().__init__(int(num_envs), observation_space(), action_space(self._batch.act_dim))
+        super().__init__(
+            int(num_envs), observation_space(self._batch.obs_dim), action_space(self._batch.act_dim)
+        )
         self.seed(seed)
 
     # -- VecEnv API ---------------------------------------------------------------------------

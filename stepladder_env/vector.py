@@ -116,7 +116,7 @@ class StepladderVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], ND
         #: The resolved task config, as for the single environment.
         self.config: dict[str, Any] = self._batch.config
         self.params = _core.Params.from_dict(self.config["params"])
-        self.single_observation_space = observation_space()
+        self.single_observation_space = observation_space(self._batch.obs_dim)
         self.single_action_space = action_space(self._batch.act_dim)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)

@@ -4,7 +4,10 @@ Every check here is computed independently of the reference's own derivation: th
 matrix from body Jacobians differenced out of ``points``, h from the Euler–Lagrange
 equations differenced out of the kinetic energy, the double-support forces from free-body
 statics, the touchdown map from Goswami's closed form and from angular momentum computed
-with differenced velocities, and the gaits against the published numbers of MODEL.md §6.
+with differenced velocities, and the gaits against the published numbers of MODEL.md §6. The
+decorator's mount (MODEL.md §8) is checked the same way: the drive's power against the change
+of a body-by-body energy (complex-step velocities, no D), its impulse against angular momenta,
+the rigid arch's statics with the reaction on the mount leg.
 
 The module is loaded from its file, so these tests never need the compiled extension.
 """
@@ -23,6 +26,8 @@ _spec.loader.exec_module(ref)
 
 PRESET_NAMES = sorted(ref.PRESETS)
 STATES = ("off", "stick", "slide+", "slide-")
+MOUNTS = ("hip", "leg_a", "leg_b")
+ANGLE_OF_MOUNT = {"hip": None, "leg_a": 2, "leg_b": 3}  # MODEL.md §8: θk of the mount leg
 
 
 def params(name, **changes):
@@ -65,6 +70,36 @@ def jacobian_fd(p, q, key, eps=1e-6):
 def velocity_fd(p, q, qd, key, eps=1e-6):
     """d points[key] / dt = (r(q + ε q̇) − r(q − ε q̇)) / 2ε."""
     return (ref.points(p, q + eps * qd)[key] - ref.points(p, q - eps * qd)[key]) / (2 * eps)
+
+
+def velocity_cs(p, q, qd, key, eps=1e-30):
+    """d points[key] / dt by complex step, Im r(q + iε q̇)/ε: exact to rounding (points is
+    analytic in q), so energies built from it can be differenced again."""
+    return ref.points(p, np.asarray(q, float) + 1j * eps * np.asarray(qd, float))[key].imag / eps
+
+
+def energy_body_by_body(p, q, qd):
+    """E = Σ_bodies ½ m |v|² + ½ I θ̇² + m g y, velocities by complex step of ``points``:
+    independent of D(q) and of the reference's ``energy``."""
+    E = 0.0
+    for key, m, inertia, angle in bodies(p):
+        v = velocity_cs(p, q, qd, key)
+        E += 0.5 * m * (v @ v) + m * p["g"] * ref.points(p, q)[key][1]
+        if angle is not None:
+            E += 0.5 * inertia * qd[angle] ** 2
+    return E
+
+
+def null_space_velocity(rng, p, q, feet):
+    """A random q̇ that satisfies the contact rows of ``feet`` (sticking feet at rest, sliding
+    feet tangent to the ground)."""
+    t, n = slope_vectors(p)
+    rows = []
+    for foot, state in zip("AB", feet):
+        J = ref.foot_jacobian(p, q, foot)
+        rows += {"off": [], "stick": [t @ J, n @ J]}.get(state, [n @ J])
+    basis = np.linalg.svd(np.array(rows).reshape(-1, 5))[2][len(rows):] if rows else np.eye(5)
+    return basis.T @ rng.normal(size=basis.shape[0])
 
 
 def angular_momentum(p, q, qd, origin, which=("com_leg_a", "com_leg_b", "com_torso", "hip")):
@@ -251,13 +286,101 @@ def test_power_balance_in_every_contact_state(name):
         assert dE_dt == pytest.approx(Q3 * qd[4] + friction_power, abs=1e-7 * scale)
 
 
-def test_double_support_is_a_statically_determinate_rigid_arch():
+@pytest.mark.parametrize("mount", MOUNTS)
+def test_power_balance_with_each_mount_in_every_contact_state(mount):
+    """MODEL.md §8: dE/dt = Q3 (θ̇3 − θ̇k) + Σ_sliding λ_t v_t, with E body by body (complex-step
+    velocities, no D) differenced along (q̇, q̈), on random states in all 16 contact states.
+    And the eliminated drive force is really Q3 (e_θ3 − e_θk): all five rows of
+    D q̈ + h + G = J_cᵀ λ + Q3 B hold, the θ3 row included."""
+    p = params("stepladder", slope=0.1)
+    t, n = slope_vectors(p)
+    k = ANGLE_OF_MOUNT[mount]
+    B = np.zeros(5)
+    B[4] = 1.0
+    if k is not None:
+        B[k] = -1.0
+    np.testing.assert_array_equal(ref.drive_direction(mount), B)
+    rng = np.random.default_rng(15)
+    for feet in product(STATES, repeat=2):
+        for _ in range(2):
+            q, _ = random_state(rng, p)
+            qd = null_space_velocity(rng, p, q, feet)
+            theta3_dd = 3 * rng.normal()
+            qdd, lam, Q3 = ref.contact_accelerations(p, q, qd, theta3_dd, feet, mount)
+            assert qdd[4] == theta3_dd
+            # Equations of motion, every row: the contact forces as world forces on the feet.
+            generalized = Q3 * B
+            for j, foot in enumerate("AB"):
+                generalized += ref.foot_jacobian(p, q, foot).T @ (lam[j, 0] * t + lam[j, 1] * n)
+            lhs = ref.mass_matrix(p, q) @ qdd + ref.coriolis(p, q, qd) + ref.gravity(p, q)
+            np.testing.assert_allclose(lhs, generalized, atol=1e-9 * (1 + np.abs(lhs).max()))
+            # Power.
+            eps = 1e-5
+            E = [energy_body_by_body(p, q + s * qd, qd + s * qdd) for s in (eps, -eps)]
+            dE_dt = (E[0] - E[1]) / (2 * eps)
+            friction_power = sum(lam[j, 0] * (t @ ref.foot_jacobian(p, q, foot) @ qd)
+                                 for j, (foot, state) in enumerate(zip("AB", feet))
+                                 if state.startswith("slide"))
+            drive = Q3 * (qd[4] - (qd[k] if k is not None else 0.0))
+            assert ref.drive_power(qd, Q3, mount) == pytest.approx(drive, rel=1e-14, abs=1e-14)
+            scale = 1 + abs(drive) + abs(friction_power) + np.abs(qd).max() * np.abs(qdd).max()
+            assert dE_dt == pytest.approx(drive + friction_power, abs=1e-7 * scale)
+
+
+def test_mount_changes_nothing_without_a_decorator_mass():
+    """m_torso = l_torso = i_torso = 0: row θ3 is zero, so every mount is the 4-DOF model."""
+    p = params("stepladder", m_torso=0.0, l_torso=0.0, i_torso=0.0, slope=0.05)
+    rng = np.random.default_rng(16)
+    for feet in product(STATES, repeat=2):
+        q, _ = random_state(rng, p)
+        qd = null_space_velocity(rng, p, q, feet)
+        hip = ref.contact_accelerations(p, q, qd, 2.0, feet)
+        for mount in MOUNTS[1:]:
+            other = ref.contact_accelerations(p, q, qd, 2.0, feet, mount)
+            np.testing.assert_allclose(other[0], hip[0], rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(other[1], hip[1], rtol=1e-12, atol=1e-12)
+            assert other[2] == hip[2] == 0.0
+    for q, qd_minus in pre_touchdown_states(p):
+        hip = ref.impact_map(p, q, qd_minus, ("off", "stick"), P=(1.0, -2.0))
+        for mount in MOUNTS[1:]:
+            other = ref.impact_map(p, q, qd_minus, ("off", "stick"), P=(1.0, -2.0), mount=mount)
+            np.testing.assert_allclose(other[0], hip[0], rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(other[1], hip[1], rtol=1e-12, atol=1e-12)
+
+
+def test_decorator_on_leg_b_turns_foot_b_forward():
+    """MODEL.md §8, expected physics: stance on A, B lifted. Swinging the decorator forward
+    (θ̈3 > 0) turns leg B's foot forward (θ2 decreasing) far more with the drive mounted on B
+    than with the hip pin, on random states; from rest with the decorator upright it turns B
+    forward outright with ``leg_b`` and not with ``hip`` (gravity swings the free leg back)."""
+    p = params("stepladder")
+    rng = np.random.default_rng(17)
+    feet = ("stick", "off")
+    for _ in range(10):
+        q = np.array([0.0, 0.0, rng.uniform(-0.4, 0.4), rng.uniform(-0.6, 0.6), rng.uniform(-1, 1)])
+        qd = np.array([0.0, 0.0, rng.uniform(-1.5, 1.5), rng.uniform(-1.5, 1.5), rng.uniform(-2, 2)])
+        response = {}
+        for mount in ("hip", "leg_b"):
+            # ∂θ̈2/∂θ̈3 (q̈ is affine in θ̈3).
+            still, swung = (ref.contact_accelerations(p, q, qd, a, feet, mount)[0][3] for a in (0.0, 1.0))
+            response[mount] = swung - still
+        assert response["leg_b"] < response["hip"] < 0
+        assert response["leg_b"] < 1.5 * response["hip"]
+    q = np.array([0.0, 0.0, 0.3, -0.35, 0.0])  # B 1.9 cm up, ahead of A; at rest
+    th2_dd = {m: ref.contact_accelerations(p, q, np.zeros(5), 5.0, feet, m)[0][3] for m in MOUNTS}
+    assert th2_dd["leg_b"] < 0 < th2_dd["hip"]
+    assert th2_dd["leg_b"] < th2_dd["leg_a"]
+
+
+@pytest.mark.parametrize("mount", MOUNTS)
+def test_double_support_is_a_statically_determinate_rigid_arch(mount):
     """Both feet sticking, equal legs: q̈_f = 0, and λ from free-body statics.
 
     Unknowns F_A, F_B (world). Whole system: F_A + F_B − M g ŷ = m_t a_torso. Each leg is at
     rest and pinned at the hip: its moments about the hip balance. Torso about the (resting)
     hip: −Q3 + (r_t − hip) × (−m_t g ŷ) = m_t (r_t − hip) × a_t − i_t θ̈3 (Q3 is the
-    clockwise generalized force, so the drive torque is −Q3 counter-clockwise).
+    clockwise generalized force, so the drive torque is −Q3 counter-clockwise). With the drive
+    mounted on a leg (MODEL.md §8) that leg takes the reaction, +Q3 counter-clockwise.
     """
     p = params("stepladder", slope=0.04)
     t, n = slope_vectors(p)
@@ -265,7 +388,7 @@ def test_double_support_is_a_statically_determinate_rigid_arch():
     y = np.array([0.0, 1.0])
     for theta1, th3, th3d, th3dd in [(0.35, 0.2, 0.0, 0.0), (0.25, -0.4, 1.5, -7.0), (0.5, 1.0, -2.0, 3.0)]:
         q, qd = double_support_state(p, theta1, theta3=th3, theta3_d=th3d)
-        qdd, lam, Q3 = ref.contact_accelerations(p, q, qd, th3dd, ("stick", "stick"))
+        qdd, lam, Q3 = ref.contact_accelerations(p, q, qd, th3dd, ("stick", "stick"), mount)
         np.testing.assert_allclose(qdd[:4], 0, atol=1e-12)
         r = ref.points(p, q)
         u3, du3 = np.array([np.sin(th3), np.cos(th3)]), np.array([np.cos(th3), -np.sin(th3)])
@@ -275,16 +398,18 @@ def test_double_support_is_a_statically_determinate_rigid_arch():
         rhs = np.zeros(4)
         A[0:2, 0:2] = A[0:2, 2:4] = np.eye(2)
         rhs[0:2] = ref.total_mass(p) * g * y + mt * a_t
+        d_t = r["com_torso"] - r["hip"]
+        Q3_statics = cross(d_t, -mt * g * y) - mt * cross(d_t, a_t) + p["i_torso"] * th3dd
         for row, (foot, com, cols) in enumerate([("foot_a", "com_leg_a", slice(0, 2)),
                                                  ("foot_b", "com_leg_b", slice(2, 4))]):
             d = r[foot] - r["hip"]
             A[2 + row, cols] = [-d[1], d[0]]  # (d × F)
             rhs[2 + row] = -cross(r[com] - r["hip"], -p["m_leg"] * g * y)
+            if mount == ("leg_a", "leg_b")[row]:
+                rhs[2 + row] -= Q3_statics  # the drive's reaction on this leg
         F = np.linalg.solve(A, rhs)
         lam_statics = np.array([[t @ F[0:2], n @ F[0:2]], [t @ F[2:4], n @ F[2:4]]])
         np.testing.assert_allclose(lam, lam_statics, rtol=1e-10, atol=1e-10)
-        d_t = r["com_torso"] - r["hip"]
-        Q3_statics = cross(d_t, -mt * g * y) - mt * cross(d_t, a_t) + p["i_torso"] * th3dd
         assert Q3 == pytest.approx(Q3_statics, rel=1e-10, abs=1e-10)
 
 
@@ -330,8 +455,9 @@ def test_energy_is_conserved_in_a_passive_swing(name, stance, x0):
     assert drift < 1e-14
 
 
-def test_drive_work_equals_the_energy_change():
-    """A prescribed θ3(t): E(t) − E(0) = ∫ Q3 θ̇3 dt."""
+@pytest.mark.parametrize("mount", MOUNTS)
+def test_drive_work_equals_the_energy_change(mount):
+    """A prescribed θ3(t): E(t) − E(0) = ∫ Q3 (θ̇3 − θ̇k) dt (θ̇k = 0 on the hip, MODEL.md §8)."""
     p = params("stepladder", slope=0.05)
     A, w = 0.4, 3.0
 
@@ -340,10 +466,32 @@ def test_drive_work_equals_the_energy_change():
 
     q0 = np.array([0.0, 0.0, 0.2, -0.25, 0.0])
     qd0 = np.array([0.0, 0.0, 0.5, -1.0, A * w])
-    res = ref.simulate_swing(p, q0, qd0, "A", t_end=0.8, theta3=theta3)
-    E0, E1 = sum(ref.energy(p, res["qs"][0], res["qds"][0])), sum(ref.energy(p, res["q"], res["qd"]))
-    assert abs(res["drive_work"]) > 1.0  # the drive does work...
+    res = ref.simulate_swing(p, q0, qd0, "A", t_end=0.8, theta3=theta3, mount=mount)
+    E0, E1 = (energy_body_by_body(p, res["qs"][i], res["qds"][i]) for i in (0, -1))
+    assert abs(res["drive_work"]) > 0.5  # the drive does work...
     assert E1 - E0 == pytest.approx(res["drive_work"], abs=1e-9 * abs(E0))  # ...and all of it
+
+
+@pytest.mark.parametrize("mount", MOUNTS)
+def test_sliding_flow_balances_drive_and_friction_work(mount):
+    """Both feet sliding apart (wide stance, μ = 0.2) under a prescribed θ3(t):
+    E(t) − E(0) = ∫ Q3 (θ̇3 − θ̇k) dt + ∫ Σ λ_t v_t dt, the friction part dissipative."""
+    p = params("stepladder", slope=0.03, mu=0.2)
+    A, w = 0.5, 5.0
+
+    def theta3(t):
+        return A * np.sin(w * t), A * w * np.cos(w * t), -A * w**2 * np.sin(w * t)
+
+    q0, qd0 = double_support_state(p, 0.5, rates=(0.4, -0.4))  # opening: B moves ahead of A
+    v_ba = ref.foot_jacobian(p, q0, "B") @ qd0  # foot A at rest; the feet separate at v_ba
+    qd0[0:2] = -0.5 * v_ba  # A slides back as fast as B forward
+    res = ref.simulate_flow(p, q0, qd0, ("slide-", "slide+"), 0.15, theta3=theta3, mount=mount)
+    t, _ = slope_vectors(p)
+    for q, qd in zip(res["qs"], res["qds"]):  # A slides back, B forward: the states assumed
+        assert t @ ref.foot_jacobian(p, q, "A") @ qd < 0 < t @ ref.foot_jacobian(p, q, "B") @ qd
+    E0, E1 = (energy_body_by_body(p, res["qs"][i], res["qds"][i]) for i in (0, -1))
+    assert res["friction_work"] < -1.0 and abs(res["drive_work"]) > 0.5
+    assert E1 - E0 == pytest.approx(res["drive_work"] + res["friction_work"], abs=1e-9 * abs(E0))
 
 
 def test_touchdown_ignores_the_mid_swing_scuff():
@@ -416,7 +564,90 @@ def test_touchdown_conserves_angular_momentum(name):
             assert Lam3 == 0.0
 
 
-def consistent(p, q, qd_minus, result, candidates, contact, tol=1e-10):
+@pytest.mark.parametrize("mount", MOUNTS)
+def test_impacts_with_each_mount_balance_momentum_and_energy(mount):
+    """MODEL.md §8 at an impact. The drive's impulse Λ3 (e_θ3 − e_θk) is internal with a leg
+    mount: the whole system's angular momentum about the striking foot is conserved (on the hip
+    it changes by −Λ3), the decorator's about the hip changes by −Λ3 and the mount leg's by +Λ3.
+    ΔKE (body by body) = P·v̄_hip + Σ Λ·v̄_foot + the drive's work Λ3 (θ̇3 − θ̄̇k), v̄ the mean of
+    the velocities before and after."""
+    p = params("stepladder", slope=0.04)
+    t, n = slope_vectors(p)
+    rng = np.random.default_rng(18)
+    whole = ("com_leg_a", "com_leg_b", "com_torso", "hip")
+    for q, qd_minus in pre_touchdown_states(p):
+        for staying, P in ((("off", "stick"), (0.0, 0.0)), (("stick", "stick"), (0.0, 0.0)),
+                           (("stick", "off"), tuple(rng.normal(size=2) * 5)),
+                           (("slide-", "slide+"), tuple(rng.normal(size=2) * 5))):
+            qd_plus, Lam, Lam3 = ref.impact_map(p, q, qd_minus, staying, P, mount)
+            assert qd_plus[4] == qd_minus[4]
+            assert Lam3 == pytest.approx(ref.mass_matrix(p, q)[4, :4] @ (qd_plus - qd_minus)[:4])
+            r = ref.points(p, q)
+            scale = 1 + abs(Lam3) + np.abs(Lam).max() + np.abs(P).max()
+            if staying == ("off", "stick"):  # a touchdown of B: no other external impulse
+                H = [angular_momentum(p, q, qd, r["foot_b"], whole) for qd in (qd_minus, qd_plus)]
+                assert H[1] - H[0] == pytest.approx(-Lam3 if mount == "hip" else 0.0, abs=1e-8 * scale)
+                # Leg A is free of the ground: about the hip only a drive mounted on it acts.
+                H = [angular_momentum(p, q, qd, r["hip"], ("com_leg_a",)) for qd in (qd_minus, qd_plus)]
+                assert H[1] - H[0] == pytest.approx(Lam3 if mount == "leg_a" else 0.0, abs=1e-8 * scale)
+            H = [angular_momentum(p, q, qd, r["hip"], ("com_torso",)) for qd in (qd_minus, qd_plus)]
+            assert H[1] - H[0] == pytest.approx(-Lam3, abs=1e-8 * scale)
+            # Energy across the impact.
+            mean = 0.5 * (qd_minus + qd_plus)
+            work = np.asarray(P) @ ref.hip_jacobian(p, q) @ mean
+            for k, foot in enumerate("AB"):
+                work += (Lam[k, 0] * t + Lam[k, 1] * n) @ ref.foot_jacobian(p, q, foot) @ mean
+            drive = ref.impact_drive_work(qd_minus, qd_plus, Lam3, mount)
+            k = ANGLE_OF_MOUNT[mount]
+            assert drive == pytest.approx(Lam3 * (mean[4] - (mean[k] if k is not None else 0.0)))
+            dKE = energy_body_by_body(p, q, qd_plus) - energy_body_by_body(p, q, qd_minus)
+            assert dKE == pytest.approx(work + drive, abs=1e-9 * (1 + abs(dKE)))
+
+
+@pytest.mark.parametrize("mount", ["leg_a", "leg_b"])
+def test_leg_mounts_make_the_contact_problems_ambiguous(mount):
+    """MODEL.md §8 with §3–4: the drive holds θ3, an absolute angle, so as its mount leg turns
+    it works (Λ3 (θ̇3 − θ̄̇k) ≠ 0 with the decorator still) and the contact problems lose their
+    uniqueness (first block D_ff + e_k D_3f, not symmetric). The stepladder preset standing at
+    rest, α = 0.4:
+      - a hip impulse P = (0, −3) N s: the hip mount's outcome is unique (both feet stick, the
+        arch takes it all); with a leg mount the other foot may also slide, each outcome
+        satisfying every impulse row, the complementarity and the energy balance
+        ΔKE = P·v̄_hip + Σ Λ·v̄_foot + the drive's work: ``choose_impact`` says ``painleve``;
+      - θ3 = ±0.5, θ̈3 = ±10 rad/s² (leaning and swinging away from the mount leg): both
+        feet sticking, the other foot sliding and it leaving are all consistent at acceleration
+        level, where the hip mount has the one answer (both stick)."""
+    p = params("stepladder")
+    t, n = slope_vectors(p)
+    q = np.array([0.0, 0.0, 0.4, -0.4, 0.0])
+    P = (0.0, -3.0)
+    assert ref.choose_impact(p, q, np.zeros(5), ("A", "B"), P=P)["staying"] == ("stick", "stick")
+    r = ref.choose_impact(p, q, np.zeros(5), ("A", "B"), P=P, mount=mount)
+    assert r["kind"] == "painleve" and r["reason"].startswith("ambiguous: 2 distinct")
+    other = {"leg_a": ("slide-", "stick"), "leg_b": ("stick", "slide+")}[mount]
+    assert r["all_consistent"][:2] == [("stick", "stick"), other]
+    for staying in r["all_consistent"][:2]:
+        result = dict(zip(("qd_plus", "Lam", "Lam3"), ref.impact_map(p, q, np.zeros(5), staying, P, mount)),
+                      staying=staying, P=P)
+        consistent(p, q, np.zeros(5), result, ("A", "B"), "coulomb", mount=mount)
+        qd_plus, Lam, Lam3 = result["qd_plus"], result["Lam"], result["Lam3"]
+        mean = qd_plus / 2
+        work = (np.asarray(P) @ ref.hip_jacobian(p, q) @ mean
+                + ref.impact_drive_work(np.zeros(5), qd_plus, Lam3, mount))
+        for k, foot in enumerate("AB"):
+            work += (Lam[k, 0] * t + Lam[k, 1] * n) @ ref.foot_jacobian(p, q, foot) @ mean
+        dKE = energy_body_by_body(p, q, qd_plus) - energy_body_by_body(p, q, np.zeros(5))
+        assert dKE == pytest.approx(work, abs=1e-12)
+    sign = {"leg_a": 1.0, "leg_b": -1.0}[mount]
+    q[4] = 0.5 * sign
+    assert ref.consistent_contacts(p, q, np.zeros(5), 10.0 * sign, ("A", "B")) == [("stick", "stick")]
+    other = {"leg_a": [("slide-", "stick"), ("off", "stick")],
+             "leg_b": [("stick", "slide+"), ("stick", "off")]}
+    assert ref.consistent_contacts(p, q, np.zeros(5), 10.0 * sign, ("A", "B"), mount) == [
+        ("stick", "stick"), *other[mount]]
+
+
+def consistent(p, q, qd_minus, result, candidates, contact, tol=1e-10, mount="hip"):
     """Complementarity conditions of MODEL.md §3, checked from scratch on a result."""
     t, n = slope_vectors(p)
     for k, foot in enumerate("AB"):
@@ -435,9 +666,12 @@ def consistent(p, q, qd_minus, result, candidates, contact, tol=1e-10):
                 assert contact == "coulomb"
                 sigma = 1 if state == "slide+" else -1
                 assert sigma * (t @ v) >= -tol and lam_t == pytest.approx(-sigma * p["mu"] * lam_n)
-    # Impulse-momentum balance (the hip impulse and the feet's impulses) from scratch.
+    # Impulse-momentum balance (the hip impulse, the feet's impulses and, with the drive on a
+    # leg, its reaction −Λ3 on θk; MODEL.md §8) from scratch.
     J_hip = ref.hip_jacobian(p, q)
     impulse = J_hip.T @ np.asarray(result.get("P", (0.0, 0.0)))
+    if mount != "hip":
+        impulse[ANGLE_OF_MOUNT[mount]] -= result["Lam3"]
     for k, foot in enumerate("AB"):
         impulse += ref.foot_jacobian(p, q, foot).T @ (result["Lam"][k, 0] * t + result["Lam"][k, 1] * n)
     D = ref.mass_matrix(p, q)

@@ -6,9 +6,19 @@
 
 Every policy runs on the same closed-loop simulator (`training.closed_loop`) from the same
 starting states (drawn like the env's resets from ``evaluate.seed``): distance, speed, cost of
-transport, falls, foot placements, touchdowns, and the cyclic-gait detector of `training.gait`
-(period, residual, stride, stability). Writes ``evaluation.json`` and ``evaluation.md`` into
-the run directory.
+transport, falls, foot placements, touchdowns, the cyclic-gait detector of `training.gait`
+(period, residual, stride, stability) and walking measured foot by foot (MODEL.md §9,
+`stepladder_env.analysis.walking`). Writes ``evaluation.json`` and ``evaluation.md`` into the
+run directory.
+
+Walking columns (``walking``, ``5-phase``, ``advance A/B``, ``air A/B``): each foot's net
+advance per cycle and the share of it made in the air, with the §9 label (walks, skates,
+mixed, stands, short). They describe the same episode as the gait columns (the first with a
+cyclic gait, else the first), over `training.gait.walking_of`'s window: the last period when
+the state repeats, else the episode after its first quarter (settling). A cycle is one
+crossing of the detector's section: a decision for the decision section (the stepladder), a
+touchdown for the touchdown section (the compass gait), so the per-cycle numbers compare
+across periodic and aperiodic gaits. Every episode's own measure is in ``evaluation.json``.
 """
 
 from __future__ import annotations
@@ -17,12 +27,13 @@ import argparse
 import functools
 import json
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from stepladder_env.analysis.walking import WalkingMeasure
 from training.closed_loop import Trajectory, geometry_of, rollout
 from training.gait import GaitReport, Section, analyze_gait, passive_fixed_point
 from training.policies import OpeningFeedback, RandomPolicy, TrainedPolicy, ZeroPolicy
@@ -40,6 +51,7 @@ class EpisodeStats:
     placements: int  # a foot coming to rest on the ground (touchdown or end of a slide)
     touchdowns: int
     weight: float  # M g [N]
+    walking: dict[str, Any] = field(default_factory=dict)  # WalkingMeasure.to_dict() + window
 
 
 def foot_placements(traj: Trajectory) -> int:
@@ -52,12 +64,16 @@ def foot_placements(traj: Trajectory) -> int:
     return n
 
 
-def episode_stats(traj: Trajectory) -> EpisodeStats:
+def episode_stats(traj: Trajectory, gait: GaitReport | None = None) -> EpisodeStats:
+    """The episode's numbers; with its gait report, also its walking measure."""
+    walking = {}
+    if gait is not None and gait.walking is not None:
+        walking = {**gait.walking.to_dict(), "window": gait.walking_window}
     return EpisodeStats(
         distance=traj.distance, duration=traj.duration, speed=traj.speed, energy=traj.energy,
         cost_of_transport=traj.cost_of_transport(), failure=traj.status,
         decisions=traj.steps, placements=foot_placements(traj),
-        touchdowns=len(traj.touchdowns()), weight=_weight(traj.config))
+        touchdowns=len(traj.touchdowns()), weight=_weight(traj.config), walking=walking)
 
 
 def _weight(task_config: dict[str, Any]) -> float:
@@ -99,14 +115,34 @@ class Evaluation:
             "stride_time": g.stride_time if g.found else None,
             "stable": g.stable,
             "max_multiplier": g.max_multiplier,
+            **walking_row(g.walking, g.walking_window),
             "note": g.note,
         }
 
     def summary(self) -> str:
         r = self.row()
+        walking = self.gait.walking.summary() if self.gait.walking else "walking n/a"
         return (f"{self.policy:>10}: distance {r['distance']:.3f} m, speed {r['speed']:.3f} m/s,"
                 f" CoT {r['cot']:.3g}, falls {r['falls']}/{r['episodes']}, placements "
-                f"{r['placements']:.0f}; {self.gait.summary()}")
+                f"{r['placements']:.0f}; {self.gait.summary()}; {walking} "
+                f"[{self.gait.walking_window}]")
+
+
+def walking_row(m: WalkingMeasure | None, window: str = "") -> dict[str, Any]:
+    """The walking columns of a row: per foot (a, b) advance per cycle [mm], its air and
+    ground parts [mm], the air share [%], the label and the five-phase flag."""
+    keys = ("walking", "five_phase", "walking_cycles", "walking_window", "advance_a_mm",
+            "advance_b_mm", "air_advance_a_mm", "air_advance_b_mm", "ground_advance_a_mm",
+            "ground_advance_b_mm", "air_a_pct", "air_b_pct")
+    if m is None:
+        return dict.fromkeys(keys)
+    out: dict[str, Any] = {"walking": m.label, "five_phase": m.five_phase,
+                           "walking_cycles": m.cycles, "walking_window": window}
+    for name, values in (("advance", m.net_per_cycle), ("air_advance", m.air_per_cycle),
+                         ("ground_advance", m.ground_per_cycle)):
+        out[f"{name}_a_mm"], out[f"{name}_b_mm"] = (1e3 * v for v in values)
+    out["air_a_pct"], out["air_b_pct"] = (100.0 * v for v in m.air_share)
+    return out
 
 
 def _pooled_cot(eps: list[EpisodeStats]) -> float:
@@ -157,7 +193,8 @@ def evaluate_policy(task_config: dict[str, Any], policy, ecfg,
     if found and stability:
         gait = analyze_gait(task_config, trajs[best], policy, section, ecfg.period_max,
                             ecfg.tol, ecfg.min_speed, ecfg.jacobian_eps, stability=True)
-    ev = Evaluation(policy.name, [episode_stats(t) for t in trajs], gait, len(found))
+    ev = Evaluation(policy.name, [episode_stats(t, r) for t, r in zip(trajs, reports)], gait,
+                    len(found))
     return ev, trajs
 
 
@@ -229,7 +266,16 @@ EVAL_COLUMNS = [
     ("stride", "stride [m]", "{:.4f}"),
     ("stable", "stable", "{}"),
     ("max_multiplier", "max abs(λ)", "{:.3f}"),
+    ("walking", "walking", "{}"),
+    ("five_phase", "5-phase", "{}"),
+    (("advance_a_mm", "advance_b_mm"), "advance A/B [mm/cycle]", "{:.2f}"),
+    (("air_a_pct", "air_b_pct"), "air A/B [%]", "{:.0f}"),
 ]
+
+
+def column_keys(columns) -> list[str]:
+    """The row keys behind table columns (a column may show several, joined by '/')."""
+    return [k for c, _, _ in columns for k in (c if isinstance(c, tuple) else (c,))]
 
 
 def format_cell(value, fmt: str) -> str:
@@ -244,10 +290,15 @@ def format_cell(value, fmt: str) -> str:
 
 
 def markdown_table(rows: list[dict[str, Any]], columns) -> str:
+    """Columns (key, header, format); a tuple key shows its values joined by '/'."""
+    def cell(r, c, f):
+        if isinstance(c, tuple):
+            return "/".join(format_cell(r.get(k), f) for k in c)
+        return format_cell(r.get(c), f)
+
     head = "| " + " | ".join(h for _, h, _ in columns) + " |"
     rule = "|" + "|".join("---" for _ in columns) + "|"
-    body = ["| " + " | ".join(format_cell(r.get(c), f) for c, _, f in columns) + " |"
-            for r in rows]
+    body = ["| " + " | ".join(cell(r, c, f) for c, _, f in columns) + " |" for r in rows]
     return "\n".join([head, rule, *body])
 
 

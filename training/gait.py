@@ -27,6 +27,14 @@ stable when every eigenvalue of ∂P/∂x has modulus < 1. The clock of a fixed-
 is held at its nominal phase (the time from the section to the next decision), which is the
 exact linearization when the gait's period is a multiple of the control period and an
 approximation otherwise (written in the report's note).
+
+Walking (MODEL.md §9, `stepladder_env.analysis.walking`): every report also measures each
+foot's net, air and ground advance over a window of the episode (`walking_of`): the last
+period when the state repeats (a touchdown section with relabelled feet and an odd period
+takes two periods, so that both feet swing), otherwise the episode after its first
+``SETTLING_SHARE``. Its cycles are the section's crossings in the window: decisions for the
+decision section, touchdowns for a touchdown section, so "per cycle" is per decision or per
+step whether or not the gait repeats.
 """
 
 from __future__ import annotations
@@ -37,7 +45,9 @@ from typing import Any
 
 import numpy as np
 
+from stepladder_env.analysis.walking import WalkingMeasure, measure_walking
 from training.closed_loop import (
+    OFF,
     ClosedLoop,
     Geometry,
     Trajectory,
@@ -71,10 +81,13 @@ class Section:
             return "decision instants"
         return f"touchdown of {self.foot}" + (" (stance/swing)" if self.relabel else "")
 
+    def is_hit(self, event: dict[str, Any]) -> bool:
+        """Whether `event` is a crossing of this (touchdown) section."""
+        return event["type"] == "touchdown" and (self.foot == "any" or event["foot"] == self.foot)
+
     def hits(self, events: list[dict[str, Any]]) -> list[float]:
         """Times of the section's events among `events`."""
-        return [e["t"] for e in events if e["type"] == "touchdown"
-                and (self.foot == "any" or e["foot"] == self.foot)]
+        return [e["t"] for e in events if self.is_hit(e)]
 
 
 @dataclass
@@ -409,11 +422,14 @@ class GaitReport:
     max_multiplier: float | None = None
     stable: bool | None = None
     fixed_point_residual: float | None = None
+    walking: WalkingMeasure | None = None  # MODEL.md §9 over `walking_window`
+    walking_window: str = ""  # which part of the episode, e.g. "last period (2 decisions)"
     note: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["residuals"] = {str(k): v for k, v in self.residuals.items()}
+        d["walking"] = None if self.walking is None else self.walking.to_dict()
         if self.multipliers is not None:
             d["multipliers"] = [[m.real, m.imag] for m in self.multipliers]
         return d
@@ -493,6 +509,12 @@ def analyze_gait(config: dict[str, Any], traj: Trajectory, policy, section: Sect
         best = min(det.residuals.values()) if det.residuals else float("nan")
         notes.append(f"no period ≤ {k_max} within {tol:g} ({n_ok} samples, best residual "
                      f"{best:.2e})")
+    periodic = det.period is not None and not traj.failed
+    try:
+        rep.walking, rep.walking_window = walking_of(
+            config, traj, section, det.period if periodic else None, len(samples))
+    except ValueError as err:  # events that contradict each other: report, do not crash
+        notes.append(f"walking not measured: {err}")
     if rep.found and stability:
         nominal = samples[len(samples) - 1 - rep.period]
         stab, why = return_map_jacobian(config, policy, nominal, section, rep.period, eps)
@@ -517,6 +539,85 @@ def analyze_gait(config: dict[str, Any], traj: Trajectory, policy, section: Sect
                              "of control_dt): the multipliers are approximate")
     rep.note = "; ".join(notes)
     return rep
+
+
+# --- walking, foot by foot (MODEL.md §9) ---------------------------------------------------
+
+#: Share of an episode left out as its settling part when no period is found [–].
+SETTLING_SHARE = 0.25
+
+
+def feet_along(geo: Geometry, q: np.ndarray) -> tuple[float, float]:
+    """(s_A, s_B): the feet's positions along the slope [m] at configuration q (5,)."""
+    q = np.asarray(q, float)[None]
+    return float(geo.along(q[:, 0:2])[0]), float(geo.along(geo.foot_b(q))[0])
+
+
+def walking_of(config: dict[str, Any], traj: Trajectory, section: Section,
+               period: int | None = None, n_samples: int | None = None
+               ) -> tuple[WalkingMeasure, str]:
+    """The §9 measure of `traj` and a description of its window (module docstring).
+
+    `period`: the detected period in section crossings (None: not periodic); `n_samples`:
+    how many section samples the detector took (sample j ≥ 1 is the j-th recorded crossing;
+    the period window is the last `period` of them, as the detector compared).
+    """
+    geo = geometry_of(config)
+    if period is not None:
+        crossings = period
+        if section.kind == "touchdown" and section.relabel and section.foot == "any" \
+                and period % 2:
+            crossings = 2 * period  # relabelling swaps the feet: the stride is two periods
+        window = _period_window(geo, traj, section, crossings, n_samples)
+        if window is not None:
+            return window
+    k_end = traj.steps
+    k0 = int(SETTLING_SHARE * k_end)
+    events = [e for step in traj.events[k0:k_end] for e in step]
+    if section.kind == "decision":
+        cycles, unit = k_end - k0, "decision"
+    else:
+        cycles, unit = sum(section.is_hit(e) for e in events), "touchdown"
+    m = measure_walking(events, feet_along(geo, traj.q[k0]), feet_along(geo, traj.q[k_end]),
+                        cycles, airborne_start=tuple(traj.feet[k0] == OFF))
+    return m, f"decisions {k0}–{k_end} ({_count(cycles, unit)})"
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
+def _period_window(geo: Geometry, traj: Trajectory, section: Section, crossings: int,
+                   n_samples: int | None) -> tuple[WalkingMeasure, str] | None:
+    """The last `crossings` section crossings of `traj` as a periodic window (None: the
+    episode is too short for them)."""
+    if section.kind == "decision":
+        k_end = traj.steps
+        k0 = k_end - crossings
+        if k0 < 0:
+            return None
+        events = [e for step in traj.events[k0:k_end] for e in step]
+        m = measure_walking(events, feet_along(geo, traj.q[k0]), feet_along(geo, traj.q[k_end]),
+                            crossings, airborne_start=tuple(traj.feet[k0] == OFF), periodic=True)
+        return m, f"last period ({_count(crossings, 'decision')} {k0}–{k_end})"
+    flat = [e for step in traj.events for e in step]
+    hits = [i for i, e in enumerate(flat) if section.is_hit(e)]
+    last = (len(hits) if n_samples is None else min(n_samples - 1, len(hits))) - 1
+    first = last - crossings  # −1: the window starts at the episode's start
+    if last < 0 or first < -1:
+        return None
+    if first == -1:
+        i0, start = 0, feet_along(geo, traj.q[0])
+        airborne = tuple(traj.feet[0] == OFF)
+    else:
+        e0 = flat[hits[first]]
+        i0, start = hits[first] + 1, tuple(e0["feet_s"])
+        airborne = tuple(s == "off" for s in e0["feet_after"])
+    end_event = flat[hits[last]]
+    m = measure_walking(flat[i0:hits[last] + 1], start, tuple(end_event["feet_s"]), crossings,
+                        airborne_start=airborne, periodic=True)
+    t0 = flat[hits[first]]["t"] if first >= 0 else float(traj.t[0])
+    return m, f"last period ({_count(crossings, 'touchdown')}, t {t0:.3f}–{end_event['t']:.3f} s)"
 
 
 # --- the passive compass gait --------------------------------------------------------------

@@ -11,7 +11,8 @@ training/ray_backend.py, docs/distributed.md). The zero-action and random baseli
 are evaluated once per env config by the same evaluator. Everything lands in
 ``<runs_dir>/<search.name>/``:
 
-    results.csv, results.md   the ranked table (distance, speed, CoT, period, stability, ...)
+    results.csv, results.md   the ranked table (distance, speed, CoT, period, stability,
+                              walking foot by foot: MODEL.md §9, ...)
                               with the baselines, the throughput and the wall time
     search.json               everything, machine-readable
     runs/<run>/               every run directory (see training.train)
@@ -43,6 +44,7 @@ from training.config import Config, ConfigError, load, validate_env
 from training.evaluate import (
     EVAL_COLUMNS,
     baseline_policies,
+    column_keys,
     evaluate_policy,
     markdown_table,
 )
@@ -315,9 +317,10 @@ def finish(cfg: Config, out_dir: Path, specs: list[RunSpec], results: list[RunRe
 
 def write_tables(out_dir: Path, summary: dict[str, Any]) -> None:
     rows = summary["rows"]
-    cols = [c for c, _, _ in SEARCH_COLUMNS] + [
+    cols = column_keys(SEARCH_COLUMNS) + [
         "env", "section", "stride_time", "energy", "touchdowns", "gait_episodes", "episodes",
-        "note"]
+        "walking_cycles", "walking_window", "air_advance_a_mm", "air_advance_b_mm",
+        "ground_advance_a_mm", "ground_advance_b_mm", "note"]
     with open(out_dir / "results.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
         w.writeheader()

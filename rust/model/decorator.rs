@@ -3,24 +3,122 @@
 /// Most harmonics of a prescribed Fourier motion.
 pub const MAX_HARMONICS: usize = 8;
 
+/// θ3(t) = offset + ρ(t) Σ A_i sin(ω_i t + φ_i): the paper's forward problem. ρ ramps the
+/// oscillation in from rest over [0, `ramp`] s (the quintic smoothstep, C²: θ3, θ̇3, θ̈3
+/// continuous; ρ = 1 from `ramp` on, and always with `ramp` = 0). Angles [rad], rates [rad/s].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FourierMotion {
+    pub offset: f64,
+    pub amp: [f64; MAX_HARMONICS],
+    pub omega: [f64; MAX_HARMONICS],
+    pub phase: [f64; MAX_HARMONICS],
+    /// Harmonics in use (≤ [`MAX_HARMONICS`]).
+    pub n: usize,
+    /// Ramp-in time [s].
+    pub ramp: f64,
+}
+
+impl Default for FourierMotion {
+    /// θ3 ≡ 0.
+    fn default() -> Self {
+        Self::new(0.0, &[], &[], &[])
+    }
+}
+
+impl FourierMotion {
+    /// A motion from slices (at most [`MAX_HARMONICS`] terms), without ramp.
+    pub fn new(offset: f64, amp: &[f64], omega: &[f64], phase: &[f64]) -> Self {
+        let n = amp.len().min(MAX_HARMONICS);
+        let mut m = Self {
+            offset,
+            amp: [0.0; MAX_HARMONICS],
+            omega: [0.0; MAX_HARMONICS],
+            phase: [0.0; MAX_HARMONICS],
+            n,
+            ramp: 0.0,
+        };
+        m.amp[..n].copy_from_slice(&amp[..n]);
+        m.omega[..n].copy_from_slice(&omega[..n]);
+        m.phase[..n].copy_from_slice(&phase[..n]);
+        m
+    }
+
+    fn ramping(&self, t: f64) -> bool {
+        self.ramp > 0.0 && t < self.ramp
+    }
+
+    /// θ̈3(t).
+    pub fn acceleration(&self, t: f64) -> f64 {
+        if self.ramping(t) {
+            return self.ramped(t).2;
+        }
+        let (a, w, ph) = (&self.amp, &self.omega, &self.phase);
+        (0..self.n)
+            .map(|i| -a[i] * w[i] * w[i] * (w[i] * t + ph[i]).sin())
+            .sum()
+    }
+
+    /// (θ3(t), θ̇3(t)).
+    pub fn exact(&self, t: f64) -> (f64, f64) {
+        if self.ramping(t) {
+            let (th, thd, _) = self.ramped(t);
+            return (th, thd);
+        }
+        let mut th = self.offset;
+        let mut thd = 0.0;
+        for i in 0..self.n {
+            let arg = self.omega[i] * t + self.phase[i];
+            th += self.amp[i] * arg.sin();
+            thd += self.amp[i] * self.omega[i] * arg.cos();
+        }
+        (th, thd)
+    }
+
+    /// No motion at all (every amplitude zero).
+    pub fn is_constant(&self) -> bool {
+        self.amp[..self.n].iter().all(|a| *a == 0.0)
+    }
+
+    /// (θ3, θ̇3, θ̈3) during the ramp: offset + ρ S with the quintic smoothstep
+    /// ρ(τ) = 10τ³ − 15τ⁴ + 6τ⁵, τ = t/ramp (clamped to [0, 1]).
+    fn ramped(&self, t: f64) -> (f64, f64, f64) {
+        let (mut s, mut sd, mut sdd) = (0.0, 0.0, 0.0);
+        for i in 0..self.n {
+            let w = self.omega[i];
+            let (sin, cos) = (w * t + self.phase[i]).sin_cos();
+            s += self.amp[i] * sin;
+            sd += self.amp[i] * w * cos;
+            sdd -= self.amp[i] * w * w * sin;
+        }
+        let r = self.ramp;
+        let tau = (t / r).clamp(0.0, 1.0);
+        let rho = tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau));
+        let rho_d = 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau) / r;
+        let rho_dd = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (r * r);
+        (
+            self.offset + rho * s,
+            rho_d * s + rho * sd,
+            rho_dd * s + 2.0 * rho_d * sd + rho * sdd,
+        )
+    }
+}
+
 /// How θ̈3 is determined.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Decorator {
-    /// θ3(t) = offset + ρ(t) Σ A_i sin(ω_i t + φ_i): the paper's forward problem. ρ ramps the
-    /// oscillation in from rest over [0, `ramp`] s (the quintic smoothstep, C²: θ3, θ̇3, θ̈3
-    /// continuous; ρ = 1 from `ramp` on, and always with `ramp` = 0).
-    Fourier {
-        offset: f64,
-        amp: [f64; MAX_HARMONICS],
-        omega: [f64; MAX_HARMONICS],
-        phase: [f64; MAX_HARMONICS],
-        n: usize,
-        ramp: f64,
-    },
+    /// A prescribed time function ([`FourierMotion`]).
+    Fourier(FourierMotion),
     /// Critically damped tracking of a target angle: θ̈3 = ω²(θ3* − θ3) − 2ωθ̇3.
     Track { target: f64, omega: f64 },
     /// θ̈3 commanded directly [rad/s²].
     Accel { value: f64 },
+    /// A feed-forward motion θ_ff(t) plus a tracked residual δ = θ3 − θ_ff (a policy on top of
+    /// an open-loop gait): θ̈3 = θ̈_ff + ω²(δ* − δ) − 2ω δ̇, δ* = `target` [rad].
+    Residual {
+        base: FourierMotion,
+        target: f64,
+        omega: f64,
+    },
 }
 
 impl Default for Decorator {
@@ -33,33 +131,13 @@ impl Default for Decorator {
 impl Decorator {
     /// A Fourier motion from slices (at most [`MAX_HARMONICS`] terms).
     pub fn fourier(offset: f64, amp: &[f64], omega: &[f64], phase: &[f64]) -> Self {
-        let n = amp.len().min(MAX_HARMONICS);
-        let mut d = Decorator::Fourier {
-            offset,
-            amp: [0.0; MAX_HARMONICS],
-            omega: [0.0; MAX_HARMONICS],
-            phase: [0.0; MAX_HARMONICS],
-            n,
-            ramp: 0.0,
-        };
-        if let Decorator::Fourier {
-            amp: a,
-            omega: w,
-            phase: ph,
-            ..
-        } = &mut d
-        {
-            a[..n].copy_from_slice(&amp[..n]);
-            w[..n].copy_from_slice(&omega[..n]);
-            ph[..n].copy_from_slice(&phase[..n]);
-        }
-        d
+        Decorator::Fourier(FourierMotion::new(offset, amp, omega, phase))
     }
 
     /// The Fourier motion ramped in over its first `ramp` seconds (≤ 0: none).
     pub fn with_ramp(mut self, seconds: f64) -> Self {
-        if let Decorator::Fourier { ramp, .. } = &mut self {
-            *ramp = seconds.max(0.0);
+        if let Decorator::Fourier(m) = &mut self {
+            m.ramp = seconds.max(0.0);
         }
         self
     }
@@ -67,24 +145,23 @@ impl Decorator {
     /// θ̈3 at time t in decorator state (θ3, θ̇3).
     pub fn acceleration(&self, t: f64, theta3: f64, theta3_d: f64) -> f64 {
         match self {
-            Decorator::Fourier {
-                amp,
+            Decorator::Fourier(m) => m.acceleration(t),
+            Decorator::Residual {
+                base,
+                target,
                 omega,
-                phase,
-                n,
-                ramp,
-                ..
-            } if *ramp <= 0.0 || t >= *ramp => (0..*n)
-                .map(|i| -amp[i] * omega[i] * omega[i] * (omega[i] * t + phase[i]).sin())
-                .sum(),
-            Decorator::Fourier { .. } => self.ramped(t).2,
+            } => {
+                let (th, thd) = base.exact(t);
+                base.acceleration(t) + omega * omega * (target - (theta3 - th))
+                    - 2.0 * omega * (theta3_d - thd)
+            }
             // Some for every other source.
             _ => self.feedback_acceleration(theta3, theta3_d).unwrap_or(0.0),
         }
     }
 
     /// θ̈3 of the state-feedback sources (`Track`, `Accel`), inlined into the flow; `None` for
-    /// `Fourier`, a function of time ([`Decorator::acceleration`]).
+    /// the functions of time (`Fourier`, `Residual`: [`Decorator::acceleration`]).
     #[inline]
     pub fn feedback_acceleration(&self, theta3: f64, theta3_d: f64) -> Option<f64> {
         match self {
@@ -92,7 +169,7 @@ impl Decorator {
                 Some(omega * omega * (target - theta3) - 2.0 * omega * theta3_d)
             }
             Decorator::Accel { value } => Some(*value),
-            Decorator::Fourier { .. } => None,
+            Decorator::Fourier(_) | Decorator::Residual { .. } => None,
         }
     }
 
@@ -101,70 +178,19 @@ impl Decorator {
     /// The flow's θ3, θ̇3 and drive-work components then have zero derivative.
     pub fn is_still(&self, theta3: f64) -> bool {
         match self {
-            Decorator::Fourier { amp, n, .. } => amp[..*n].iter().all(|a| *a == 0.0),
+            Decorator::Fourier(m) => m.is_constant(),
             Decorator::Track { target, .. } => *target == theta3,
             Decorator::Accel { value } => *value == 0.0,
+            Decorator::Residual { .. } => false,
         }
     }
 
     /// The exact (θ3, θ̇3) of a prescribed time function, `None` for state-feedback sources.
     pub fn exact(&self, t: f64) -> Option<(f64, f64)> {
         match self {
-            Decorator::Fourier { ramp, .. } if *ramp > 0.0 && t < *ramp => {
-                let (th, thd, _) = self.ramped(t);
-                Some((th, thd))
-            }
-            Decorator::Fourier {
-                offset,
-                amp,
-                omega,
-                phase,
-                n,
-                ..
-            } => {
-                let mut th = *offset;
-                let mut thd = 0.0;
-                for i in 0..*n {
-                    let arg = omega[i] * t + phase[i];
-                    th += amp[i] * arg.sin();
-                    thd += amp[i] * omega[i] * arg.cos();
-                }
-                Some((th, thd))
-            }
+            Decorator::Fourier(m) => Some(m.exact(t)),
             _ => None,
         }
-    }
-
-    /// (θ3, θ̇3, θ̈3) of a Fourier motion during its ramp: offset + ρ S with the quintic
-    /// smoothstep ρ(τ) = 10τ³ − 15τ⁴ + 6τ⁵, τ = t/ramp (clamped to [0, 1]).
-    fn ramped(&self, t: f64) -> (f64, f64, f64) {
-        let Decorator::Fourier {
-            offset,
-            amp,
-            omega,
-            phase,
-            n,
-            ramp,
-        } = self
-        else {
-            return (0.0, 0.0, 0.0);
-        };
-        let (mut s, mut sd, mut sdd) = (0.0, 0.0, 0.0);
-        for i in 0..*n {
-            let (sin, cos) = (omega[i] * t + phase[i]).sin_cos();
-            s += amp[i] * sin;
-            sd += amp[i] * omega[i] * cos;
-            sdd -= amp[i] * omega[i] * omega[i] * sin;
-        }
-        let tau = (t / ramp).clamp(0.0, 1.0);
-        let rho = tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau));
-        let rho_d = 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau) / ramp;
-        let rho_dd = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (ramp * ramp);
-        (
-            offset + rho * s,
-            rho_d * s + rho * sd,
-            rho_dd * s + 2.0 * rho_d * sd + rho * sdd,
-        )
     }
 }
 
@@ -209,5 +235,24 @@ mod tests {
             d.acceleration(1.4, 0.0, 0.0),
         );
         assert!((a_m - a_p).abs() < 1e-6);
+    }
+
+    /// The residual source on its feed-forward with δ* = 0 reproduces the feed-forward's θ̈3;
+    /// off it, it pulls δ back with the critically damped drive.
+    #[test]
+    fn residual_tracks_around_the_feed_forward() {
+        let base = FourierMotion::new(0.2, &[0.4], &[5.0], &[0.3]);
+        let d = Decorator::Residual {
+            base,
+            target: 0.0,
+            omega: 15.0,
+        };
+        for t in [0.0, 0.4, 1.3] {
+            let (th, thd) = base.exact(t);
+            assert!((d.acceleration(t, th, thd) - base.acceleration(t)).abs() < 1e-12);
+            // δ = 0.1 above the motion, at rest relative to it: pulled down by ω² δ.
+            let a = d.acceleration(t, th + 0.1, thd) - base.acceleration(t);
+            assert!((a + 225.0 * 0.1).abs() < 1e-9);
+        }
     }
 }

@@ -11,7 +11,12 @@
 - :mod:`~stepladder_env.analysis.identify` — the inverse problem: model and decorator
   parameters from measured angles or video markers (CSV) by batched least squares, with
   confidence intervals (``python -m stepladder_env.analysis.identify``).
+- :mod:`~stepladder_env.analysis.walking` — what counts as walking (MODEL.md §9): each
+  foot's net, air and ground advance over a window of events, the label (walks, skates,
+  mixed, stands, short), the phase sequence and the paper's five-phase cycle. Pure Python,
+  used by the evaluator of ``training/``.
 
-Every study evaluates its candidates as one :class:`stepladder_env._core.Simulator` batch
-(N walkers per call, the GIL released), never a Python loop of single simulations.
+Each of the three studies evaluates its candidates as one
+:class:`stepladder_env._core.Simulator` batch (N walkers per call, the GIL released), never a
+Python loop of single simulations.
 """
