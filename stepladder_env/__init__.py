@@ -5,6 +5,7 @@ Importing the package registers the environments:
 
 - ``StepladderImpulse-v0``: the 4-DOF stepladder, a hip impulse each control step;
 - ``StepladderDecorator-v0``: the 5-DOF stepladder, the decorator motion each step;
+- ``StepladderDecorator-v1``: the same with the decorator's drive reacting on leg B (MODEL.md §8);
 - ``CompassGait-v0``: the passive compass gait on a slope, with hip impulses.
 
 ``gymnasium.make(id, **options)`` gives one environment, ``gymnasium.make_vec(id, num_envs=N)``
@@ -49,6 +50,7 @@ __all__ = [
 _REGISTRY = {
     "StepladderImpulse-v0": ("StepladderImpulseEnv", "StepladderImpulseVectorEnv", 400),
     "StepladderDecorator-v0": ("StepladderDecoratorEnv", "StepladderDecoratorVectorEnv", 400),
+    "StepladderDecorator-v1": ("StepladderDecoratorLegBEnv", "StepladderDecoratorLegBVectorEnv", 400),
     "CompassGait-v0": ("CompassGaitEnv", "CompassGaitVectorEnv", 400),
 }
 ENV_IDS = tuple(_REGISTRY)

@@ -492,6 +492,37 @@ class StepladderDecoratorEnv(StepladderEnv):
     task_defaults: ClassVar[dict[str, Any]] = {"actuation": "decorator"}
 
 
+class StepladderDecoratorLegBEnv(StepladderDecoratorEnv):
+    __doc__ = (
+        """The 5-DOF stepladder with its decorator standing on the front section (MODEL.md §8).
+
+    ## Description
+
+    `StepladderDecorator-v0` with one change of physics: the drive that holds the decorator's
+    angle reacts on leg B (``decorator_mount="leg_b"``), as for a decorator standing on the
+    steps of the front section, instead of on nothing inside the system (the paper's hip-pin
+    idealisation, kept in `-v0`). Swinging the decorator forward with B lifted turns B's foot
+    forward, which the hip mount cannot (MODEL.md §8). The drive's power is Q3 (θ̇3 − θ̇2), and
+    the step energy ∫|Q3 (θ̇3 − θ̇2)| dt plus the impacts' |drive work|.
+
+    Defaults as `StepladderDecorator-v0` (preset "stepladder", gait "stepladder", init "stand",
+    decorator_action "target") and decorator_mount "leg_b". With
+    ``decorator_action="residual"`` and ``feedforward={"offset", "amp", "omega", "phase",
+    "ramp"}`` the action is a residual δ* = theta3_max · a around an open-loop gait θ_ff(t)
+    (θ3 = θ_ff + δ, δ tracked by the drive) and the observation gains the gait's phase
+    (sin ω_1 t, cos ω_1 t): 16 entries.
+
+    Action and observation spaces, starting state: as `StepladderDecorator-v0`.
+"""
+        + _COMMON_DOC.replace("- v0: initial release.", "- v0: the paper's hip-pin decorator.\n    - v1: the decorator's drive reacts on leg B (MODEL.md §8).")
+        + """
+    Registered as `StepladderDecorator-v1` with `max_episode_steps=400` (20 s).
+    """
+    )
+
+    task_defaults: ClassVar[dict[str, Any]] = {"actuation": "decorator", "decorator_mount": "leg_b"}
+
+
 class CompassGaitEnv(StepladderEnv):
     __doc__ = (
         """The passive compass-gait walker on a slope, with hip impulses (the classic benchmark).

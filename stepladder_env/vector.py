@@ -38,6 +38,7 @@ from stepladder_env import _core
 from stepladder_env.envs import (
     CompassGaitEnv,
     StepladderDecoratorEnv,
+    StepladderDecoratorLegBEnv,
     StepladderEnv,
     StepladderImpulseEnv,
     action_space,
@@ -285,6 +286,12 @@ class StepladderDecoratorVectorEnv(StepladderVectorEnv):
     """`StepladderDecorator-v0` batched (see :class:`StepladderVectorEnv`)."""
 
     single_env_class = StepladderDecoratorEnv
+
+
+class StepladderDecoratorLegBVectorEnv(StepladderVectorEnv):
+    """`StepladderDecorator-v1` batched (see :class:`StepladderVectorEnv`)."""
+
+    single_env_class = StepladderDecoratorLegBEnv
 
 
 class CompassGaitVectorEnv(StepladderVectorEnv):

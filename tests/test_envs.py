@@ -81,7 +81,7 @@ def test_spaces_dtypes_and_info(env_id):
     assert info["qd"].shape == (5,)
     assert info["mode"] in ("A", "B", "DS")
     assert info["t"] == 0.0
-    act_dim = 1 if env_id == "StepladderDecorator-v0" else 2
+    act_dim = 1 if env_id.startswith("StepladderDecorator") else 2
     assert env.action_space == gym.spaces.Box(-1, 1, (act_dim,), np.float32)
 
     obs, reward, terminated, truncated, info = env.step(np.zeros(act_dim, np.float32))
@@ -310,3 +310,64 @@ def test_base_class_is_the_impulse_task():
     env = StepladderEnv()
     assert env.config["actuation"] == "impulse"
     assert env.obs_names == list(_core.OBS_NAMES)
+
+
+#: An open-loop decorator motion for the residual action (two harmonics, ramped in over 1 s).
+FEEDFORWARD = {"offset": 0.2, "amp": [0.3, 0.1], "omega": [4.5, 9.0], "phase": [0.0, 1.0], "ramp": 1.0}
+
+
+def test_decorator_v1_mounts_the_drive_on_leg_b():
+    v0 = gym.make("StepladderDecorator-v0", reset_noise=0.0)
+    v1 = gym.make("StepladderDecorator-v1", reset_noise=0.0)
+    assert v0.unwrapped.config["decorator_mount"] == "hip"
+    assert v1.unwrapped.config["decorator_mount"] == "leg_b"
+    o0, _ = v0.reset(seed=0)
+    o1, _ = v1.reset(seed=0)
+    np.testing.assert_array_equal(o0, o1)
+    for _ in range(4):
+        o0, *_ = v0.step(np.array([0.8], np.float32))
+        o1, *_ = v1.step(np.array([0.8], np.float32))
+    # The same commands, other physics: the drive's reaction turns leg B.
+    assert abs(o0[1] - o1[1]) > 1e-3
+
+
+def test_residual_decorator_action_observes_the_gait_phase():
+    env = gym.make("StepladderDecorator-v1", decorator_action="residual", feedforward=FEEDFORWARD,
+                   theta3_max=0.2, reset_noise=0.0)
+    assert env.observation_space.shape == (16,)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (16,)
+    assert obs[14:].tolist() == [0.0, 1.0]  # sin, cos of ω_1 t at t = 0
+    assert info["q"][4] == pytest.approx(0.2)  # at rest at the gait's offset (it ramps in)
+    # A zero residual follows the feed-forward motion exactly enough to see it.
+    for _ in range(30):
+        obs, reward, terminated, truncated, info = env.step(np.zeros(1, np.float32))
+        if terminated:
+            break
+    t = info["t"]
+    assert obs[14] == pytest.approx(np.sin(4.5 * t), abs=1e-6)
+    ff = FEEDFORWARD
+    theta_ff = ff["offset"] + sum(a * np.sin(w * t + p) for a, w, p in zip(ff["amp"], ff["omega"], ff["phase"]))
+    assert info["q"][4] == pytest.approx(theta_ff, abs=1e-3)
+    with pytest.raises(ValueError, match="feedforward"):
+        gym.make("StepladderDecorator-v1", decorator_action="residual")
+    with pytest.raises(ValueError, match="feedforward"):
+        gym.make("StepladderDecorator-v1", decorator_action="residual",
+                 feedforward={**FEEDFORWARD, "amp": [0.3]})
+
+
+def test_residual_env_pickles_and_continues_bit_for_bit():
+    import pickle
+
+    env = gym.make("StepladderDecorator-v1", decorator_action="residual", feedforward=FEEDFORWARD,
+                   theta3_max=0.2).unwrapped
+    env.reset(seed=3)
+    for _ in range(10):
+        env.step(np.array([0.5], np.float32))
+    clone = pickle.loads(pickle.dumps(env))
+    for k in range(10):
+        a = np.array([0.4 * np.sin(k)], np.float32)
+        o1, r1, *_ = env.step(a)
+        o2, r2, *_ = clone.step(a)
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2

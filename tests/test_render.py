@@ -14,6 +14,7 @@ IDS = stepladder_env.ENV_IDS
 MOVING_ACTION = {
     "StepladderImpulse-v0": np.array([0.3, 0.0], np.float32),
     "StepladderDecorator-v0": np.array([0.8], np.float32),
+    "StepladderDecorator-v1": np.array([0.3], np.float32),
     "CompassGait-v0": np.zeros(2, np.float32),
 }
 
