@@ -320,7 +320,7 @@ _COMMON_DOC = """
     | `gait` | see above | – | "stepladder" (A stays behind B) or "compass" (legs alternate) |
     | `contact` | "coulomb" | – | "coulomb" (feet stick or slide) or "stick" (always stick) |
     | `friction` | "flag" | – | with contact="stick": "flag" (count violations) or "fail" (end in `slip`) |
-    | `decorator_mount` | see above | – | where the decorator's drive reacts (MODEL.md §8): "hip", "leg_b", "leg_a" |
+    | `decorator_mount` | see above | – | where the drive reacts (MODEL.md §8): "hip", "leg_b", "leg_a" |
     | `control_dt` | 0.05 | s | control period |
     | `impulse_max` | 3.0 | N s | hip impulse P = impulse_max · action (impulse actuation) |
     | `theta3_max` | 1.2 | rad | decorator target θ3* = theta3_max · action |
@@ -514,7 +514,10 @@ class StepladderDecoratorLegBEnv(StepladderDecoratorEnv):
 
     Action and observation spaces, starting state: as `StepladderDecorator-v0`.
 """
-        + _COMMON_DOC.replace("- v0: initial release.", "- v0: the paper's hip-pin decorator.\n    - v1: the decorator's drive reacts on leg B (MODEL.md §8).")
+        + _COMMON_DOC.replace(
+            "- v0: initial release.",
+            "- v0: the paper's hip-pin decorator.\n    - v1: the decorator's drive reacts on leg B (MODEL.md §8).",
+        )
         + """
     Registered as `StepladderDecorator-v1` with `max_episode_steps=400` (20 s).
     """

@@ -341,13 +341,14 @@ def test_residual_decorator_action_observes_the_gait_phase():
     assert info["q"][4] == pytest.approx(0.2)  # at rest at the gait's offset (it ramps in)
     # A zero residual follows the feed-forward motion exactly enough to see it.
     for _ in range(30):
-        obs, reward, terminated, truncated, info = env.step(np.zeros(1, np.float32))
+        obs, _, terminated, _, info = env.step(np.zeros(1, np.float32))
         if terminated:
             break
     t = info["t"]
     assert obs[14] == pytest.approx(np.sin(4.5 * t), abs=1e-6)
     ff = FEEDFORWARD
-    theta_ff = ff["offset"] + sum(a * np.sin(w * t + p) for a, w, p in zip(ff["amp"], ff["omega"], ff["phase"]))
+    harmonics = zip(ff["amp"], ff["omega"], ff["phase"])
+    theta_ff = ff["offset"] + sum(a * np.sin(w * t + p) for a, w, p in harmonics)
     assert info["q"][4] == pytest.approx(theta_ff, abs=1e-3)
     with pytest.raises(ValueError, match="feedforward"):
         gym.make("StepladderDecorator-v1", decorator_action="residual")
