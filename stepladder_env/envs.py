@@ -516,7 +516,8 @@ class StepladderDecoratorLegBEnv(StepladderDecoratorEnv):
 """
         + _COMMON_DOC.replace(
             "- v0: initial release.",
-            "- v0: the paper's hip-pin decorator.\n    - v1: the decorator's drive reacts on leg B (MODEL.md §8).",
+            "- v0: the paper's hip-pin decorator.\n"
+            "    - v1: the decorator's drive reacts on leg B (MODEL.md §8).",
         )
         + """
     Registered as `StepladderDecorator-v1` with `max_episode_steps=400` (20 s).

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stepladder_env._core import PARAM_FIELDS, Params, Simulator
+from stepladder_env.analysis.outputs import writable_output
 
 ANGLE_COLUMNS = ("theta1", "theta2", "theta3")
 MARKER_COLUMNS = (
@@ -430,8 +431,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--x0", default=None, help="initial guesses (default: the model's values)")
     ap.add_argument("--sigma-angle", type=float, default=1e-3, help="[rad]")
     ap.add_argument("--sigma-marker", type=float, default=1e-3, help="[m]")
-    ap.add_argument("--png", default=None)
+    ap.add_argument("--png", default=None, help="write the fit plot (folders are created)")
     args = ap.parse_args(argv)
+    writable_output(ap, "--png", args.png)
     names = [s.strip() for s in args.fit.split(",") if s.strip()]
     if args.demo:
         exp, truth = demo_experiment()
@@ -452,7 +454,10 @@ def main(argv: list[str] | None = None) -> int:
     else:
         if not args.csv:
             ap.error("give a measurement CSV or --demo")
-        meas = load_measurements(args.csv)
+        try:
+            meas = load_measurements(args.csv)
+        except (OSError, ValueError) as e:
+            ap.error(f"{args.csv}: {e.strerror}" if isinstance(e, OSError) else str(e))
         p = Params.preset(args.preset)
         for s in args.set:
             k, v = s.split("=", 1)

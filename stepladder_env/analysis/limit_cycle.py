@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stepladder_env._core import Params, Simulator
+from stepladder_env.analysis.outputs import writable_output
 
 #: A walking open-loop hip-impulse schedule of the 4-DOF stepladder found by param_study's
 #: optimizer (two impulses per 0.3 s cycle; N s, rad clockwise from up, s).
@@ -404,7 +405,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--slope-min", type=float, default=1.0, help="γ start [deg]")
     ap.add_argument("--slope-max", type=float, default=5.0, help="γ end [deg]")
     ap.add_argument("--slope-step", type=float, default=0.25, help="γ step [deg]")
-    ap.add_argument("--png", default="docs/analysis/limit_cycle.png")
+    ap.add_argument(
+        "--png",
+        default="limit_cycle.png",
+        help="bifurcation diagram (default: in the working directory; folders are created; "
+        "the README's picture is docs/analysis/limit_cycle.png)",
+    )
     ap.add_argument("--csv", default=None, help="write the family as CSV")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument(
@@ -413,6 +419,9 @@ def main(argv: list[str] | None = None) -> int:
         help="instead: the period-one open-loop hip-impulse gait of the stepladder (4-DOF)",
     )
     args = ap.parse_args(argv)
+    if not (args.impulse_gait or args.preset == "garcia"):  # the runs that write files
+        writable_output(ap, "--png", args.png)
+        writable_output(ap, "--csv", args.csv)
     if args.impulse_gait:
         p = Params.preset("stepladder").replace(m_torso=0.0, l_torso=0.0, i_torso=0.0)
         gait = find_impulse_gait(p, IMPULSE_SCHEDULE, math.radians(40.0), num_threads=args.threads)

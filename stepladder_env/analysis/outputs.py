@@ -20,11 +20,17 @@ def writable_output(parser: argparse.ArgumentParser, option: str, path: str | No
     """
     if path is None:
         return None
+    if os.path.isdir(path):
+        parser.error(f"{option} {path}: is a folder, give a file name")
+    folder = os.path.dirname(os.path.abspath(path))
+    ancestor = folder
+    while not os.path.exists(ancestor):
+        ancestor = os.path.dirname(ancestor)
+    if not os.path.isdir(ancestor):
+        parser.error(f"{option} {path}: {ancestor} is not a folder")
     existed = os.path.lexists(path)
     try:
-        if os.path.isdir(path):
-            raise IsADirectoryError(21, "is a directory")
-        os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+        os.makedirs(folder, exist_ok=True)
         with open(path, "a"):
             pass
         if not existed:
