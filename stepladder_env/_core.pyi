@@ -135,7 +135,10 @@ class Simulator:
     @property
     def num_envs(self) -> int: ...
     def set_state(self, mode: str | Sequence[str], q: ArrayLike, qd: ArrayLike, t: float = 0.0) -> None:
-        """Sets the hybrid state: support mode per env ("A", "B", "DS"), extended q and q̇ (N, 5)."""
+        """Sets the hybrid state: support mode per env ("A", "B", "DS" — the feet on the ground
+        stick — or per foot "<A>,<B>" with each of "off", "stick", "slide+", "slide-", e.g.
+        "slide+,stick": a sliding foot with the sign of its tangential velocity), extended q and
+        q̇ (N, 5) at time t. At least one foot must be on the ground."""
     def set_decorator_fourier(
         self, offset: ArrayLike, amp: ArrayLike, omega: ArrayLike, phase: ArrayLike, ramp: float = 0.0
     ) -> None:
@@ -193,7 +196,17 @@ class Simulator:
 
 @final
 class TaskBatch:
-    """The RL task for N envs: one Rust call per batch step, GIL released."""
+    """The RL task for N envs: one Rust call per batch step, GIL released.
+
+    `config` keys (``default_config()`` lists them resolved; the env docstrings give units):
+    preset, params, actuation ("impulse" | "decorator"), init, gait, contact, friction,
+    decorator_mount ("hip" | "leg_a" | "leg_b", MODEL.md §8), control_dt, impulse_max,
+    theta3_max, drive_omega, decorator_action ("target" | "accel" | "residual"), feedforward
+    (the residual action's open-loop gait: {"offset": rad, "amp": [rad], "omega": [rad/s],
+    "phase": [rad], "ramp": s}), accel_max, stance_half_angle, reset_noise, w_progress,
+    w_energy, w_fall, w_alive, fall_height, integrator, rtol, atol, h_max, rk4_h, max_events,
+    decision, max_stride_time. Unknown keys are errors.
+    """
 
     def __new__(
         cls,
@@ -211,7 +224,9 @@ class TaskBatch:
     @property
     def num_envs(self) -> int: ...
     @property
-    def obs_dim(self) -> int: ...
+    def obs_dim(self) -> int:
+        """Observation entries: 14, or 16 with decorator_action="residual" (the feed-forward
+        gait's phase sin ω_1 t, cos ω_1 t appended)."""
     @property
     def act_dim(self) -> int: ...
     @property

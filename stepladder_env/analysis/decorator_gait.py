@@ -12,7 +12,8 @@ every generation is one batched :class:`~stepladder_env.Simulator` call over the
 
 Objective (maximized), per cycle of the window: Σ_k max(a_k, 0) − λ Σ_k |g_k| − 3 |d_A − d_B|,
 plus 0.02 × the fraction of the run survived (a run that falls is scored up to its fall, so
-that a motion which steps for a while ranks above standing still). Writes a JSON report: the
+that a motion which steps for a while ranks above standing still), minus κ × the spread (std)
+of each foot's advance per period (κ > 0 favours a motion that repeats every period). Writes a JSON report: the
 best motion with its §9 measure, the outcome counts (ok, fall, flight, legs_crossed, …) and
 the candidates evaluated per second.
 """
@@ -50,6 +51,7 @@ class SearchSpace:
     periods: int = 20
     window: int = 2  # the first periods (ramp, transient) are not scored
     ground_weight: float = 2.0  # λ
+    periodic_weight: float = 0.0  # κ: weight of the spread of the per-period advance
 
     @property
     def period(self) -> float:
@@ -129,16 +131,19 @@ def run(space: SearchSpace, X: np.ndarray) -> list[Outcome]:
         m = measure_walking(window, s[w0, i], s[survived, i], survived - w0)
         d, a = np.array(m.net), np.array(m.air)
         g = d - a
+        per_period = s[w0 + 1:survived + 1, i] - s[w0:survived, i]
         score = ((np.clip(a, 0, None).sum() - space.ground_weight * np.abs(g).sum() - 3 * abs(d[0] - d[1]))
-                 / (periods - w0) + 0.02 * survived / periods)
+                 / (periods - w0) + 0.02 * survived / periods
+                 - space.periodic_weight * float(per_period.std(0).sum()))
         out.append(Outcome(status[i], survived, float(score), m.to_dict()))
     return out
 
 
 def search(space: SearchSpace, restarts: int = 4, popsize: int = 40, max_generations: int = 120,
-           seed: int = 0) -> dict[str, Any]:
+           seed: int = 0, x0: np.ndarray | None = None, sigma0: float = 0.3) -> dict[str, Any]:
     """CMA-ES with restarts in the unit cube of `space`'s bounds; one Simulator call per
-    generation. Returns the best candidate, its outcome and the search's statistics."""
+    generation. `x0`: start every restart there (a local refinement, with a small `sigma0`)
+    instead of at random. Returns the best candidate, its outcome and the search's statistics."""
     import cma  # the kept CMA-ES implementation (PyPI `cma`)
 
     lo, hi = space.bounds()
@@ -147,7 +152,8 @@ def search(space: SearchSpace, restarts: int = 4, popsize: int = 40, max_generat
     counts: Counter[str] = Counter()
     evals, t_start = 0, time.perf_counter()
     for restart in range(restarts):
-        es = cma.CMAEvolutionStrategy(rng.uniform(0.1, 0.9, len(lo)), 0.3, {
+        start = rng.uniform(0.1, 0.9, len(lo)) if x0 is None else np.clip((x0 - lo) / (hi - lo), 0, 1)
+        es = cma.CMAEvolutionStrategy(start, sigma0, {
             "bounds": [0, 1], "popsize": popsize, "seed": seed * 1000 + restart + 1, "verbose": -9,
             "maxiter": max_generations, "tolfun": 1e-8, "tolflatfitness": 40})
         while not es.stop():
@@ -190,9 +196,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                         help="a Params override, e.g. --set slope=0.05")
     parser.add_argument("--restarts", type=int, default=4)
+    parser.add_argument("--periodic", type=float, default=0.0, metavar="KAPPA",
+                        help="weight of the per-period advance's spread (favours periodic motion)")
+    parser.add_argument("--window", type=int, default=2, help="periods not scored (ramp, transient)")
+    parser.add_argument("--alpha", type=float, nargs=2, default=(0.15, 0.6), metavar=("LO", "HI"),
+                        help="standing half-opening range [rad]")
     parser.add_argument("--random", type=int, default=0, metavar="N",
                         help="sample N random candidates instead of searching")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--x0", type=json.loads, metavar="JSON",
+                        help="refine from this candidate (offset, A_1..K, φ_1..K, α[, μ]) with --sigma")
+    parser.add_argument("--sigma", type=float, default=0.3, help="CMA-ES step size in the unit cube")
     parser.add_argument("--out", default="decorator_gait_search.json", help="JSON report")
     args = parser.parse_args(argv)
     out = Path(args.out)
@@ -205,9 +219,11 @@ def main(argv: list[str] | None = None) -> None:
     reports = []
     for omega in args.omega:
         space = SearchSpace(omega=omega, harmonics=args.harmonics, mount=args.mount, params=overrides,
-                            mu=tuple(args.mu) if args.mu else None)
+                            mu=tuple(args.mu) if args.mu else None, periodic_weight=args.periodic,
+                            window=args.window, alpha=tuple(args.alpha))
+        x0 = None if args.x0 is None else np.asarray(args.x0, float)
         report = (random_sample(space, args.random, args.seed) if args.random
-                  else search(space, restarts=args.restarts, seed=args.seed))
+                  else search(space, restarts=args.restarts, seed=args.seed, x0=x0, sigma0=args.sigma))
         reports.append(report)
         best = report["best"][0] if args.random else report["best"]
         walking = best and best.get("walking")
