@@ -1,12 +1,15 @@
 """Tests of the paper's studies (`stepladder_env.analysis`) on small instances.
 
 Limit cycles against the published numbers of MODEL.md §6, the parameter study against the
-measured facts of MODEL.md §7 (hip impulses walk a wide ladder, a small decorator grid does
-not), identification by recovering known parameters from noisy synthetic data within the
-reported intervals, and clear errors for malformed measurement files.
+measured facts of MODEL.md §7 (hip impulses advance a wide ladder by skating, a small decorator
+grid does not walk), each study point over its own window whatever its batch, the study's
+failure endings reproduced in isolation, identification by recovering known parameters from
+noisy synthetic data within the reported intervals, clear errors for malformed measurement
+files, and command lines that run from any folder.
 """
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -14,7 +17,8 @@ import pytest
 pytest.importorskip("scipy")
 pytest.importorskip("matplotlib")
 
-from stepladder_env._core import Params
+from stepladder_env import _reference as ref
+from stepladder_env._core import Params, Simulator
 from stepladder_env.analysis import identify as idf
 from stepladder_env.analysis import limit_cycle as lc
 from stepladder_env.analysis import param_study as ps
@@ -90,14 +94,18 @@ def test_impulse_schedule_walks_and_grid_outputs(tmp_path):
     pts.update({k: np.full(4, v) for k, v in WALKING_SCHEDULE.items() if k not in axes})
     res = ps.evaluate(cfg, pts)
     k = 2  # direction 135°, direction2 99°
-    assert res["walks"][k], ps.summary(res)
+    assert res["advances"][k], ps.summary(res)
     assert res["speed"][k] > 0.02
     assert 0 < res["cost_of_transport"][k] < 5
     assert res["foot_a_per_cycle"][k] > 0.005 and res["foot_b_per_cycle"][k] > 0.005
-    assert not res["walks"][0]  # impulse pointing up-forward at 60°: flies off
+    # MODEL.md §7/§9: such gaits skate; B never leaves the ground, it only slides.
+    assert res["label"][k] == "skates" and not res["walks"][k]
+    assert res["foot_b_air_per_cycle"][k] == 0.0
+    assert not res["advances"][0] and res["label"][0] == "failed"  # 60°: flies off
     ps.write_csv(res, str(tmp_path / "grid.csv"))
     head = (tmp_path / "grid.csv").read_text().splitlines()[0].split(",")
-    assert {"status", "walks", "speed", "cost_of_transport", "gait_period"} <= set(head)
+    assert {"status", "label", "walks", "advances", "speed", "cost_of_transport",
+            "gait_period"} <= set(head)
     ps.plot_heatmaps(res, axes, str(tmp_path / "grid.png"))
     assert (tmp_path / "grid.png").stat().st_size > 0
 
@@ -108,7 +116,8 @@ def test_small_decorator_grid_does_not_walk():
         {"amp": np.radians([20.0, 60.0]), "omega": np.array([4.0, 12.0]), "mu": np.array([0.7])}
     )
     res = ps.evaluate(cfg, pts)
-    assert not res["walks"].any()
+    assert not res["walks"].any() and not res["advances"].any()
+    assert set(res["label"]) <= {"short", "failed"}  # 3 cycles: too few for MODEL.md §9
     assert set(res["status"]) <= {
         "ok",
         "flight",
@@ -136,6 +145,97 @@ def test_optimizer_improves_or_keeps_a_walking_start():
 def test_study_rejects_unknown_columns():
     with pytest.raises(ValueError, match="unknown study columns"):
         ps.evaluate(ps.StudyConfig(), {"amplitude": np.ones(2)})
+    with pytest.raises(ValueError, match="mount must be one of"):
+        ps.evaluate(ps.StudyConfig(), {"amp": np.ones(1), "mount": np.array(["torso"])})
+
+
+def test_a_points_result_does_not_depend_on_its_batch(tmp_path):
+    """Each point over its own window: alone or beside slower frequencies and another mount,
+    every column is bit-identical (a common window ended each at the slowest omega's end)."""
+    cfg = ps.StudyConfig(settle_cycles=2, eval_cycles=10)
+    pts = ps.with_mounts(
+        {"amp": np.radians([10.0, 60.0, 10.0]), "omega": np.array([12.0, 2.0, 3.0]),
+         "offset": np.radians([0.0, 0.0, 20.0])},
+        ["hip", "leg_b"],
+    )
+    batch = ps.evaluate(cfg, pts)
+    assert {"ok", "legs_crossed"} <= set(batch["status"])  # some finish, some fail early
+    assert set(batch["label"]) <= {"stands", "failed"}
+    for i in range(len(batch["status"])):
+        alone = ps.evaluate(cfg, {k: v[i : i + 1] for k, v in pts.items()})
+        for k, v in alone.items():
+            np.testing.assert_array_equal(v, batch[k][i : i + 1], err_msg=f"point {i}: {k}")
+    # The mount axis: one column of heat maps per mount.
+    axes = {"amp": np.radians([10.0, 60.0, 10.0]), "omega": np.array([2.0])}
+    grid_pts = ps.with_mounts(ps.grid(axes), ["hip", "leg_b"])
+    res = ps.evaluate(cfg, grid_pts)
+    assert "mount hip:" in ps.summary(res) and "mount leg_b:" in ps.summary(res)
+    ps.plot_heatmaps(res, axes, str(tmp_path / "mounts.png"))
+    assert (tmp_path / "mounts.png").stat().st_size > 0
+
+
+# The study's failure endings, reproduced in isolation (each point of the 8100-point decorator
+# grid, MODEL.md §7, run alone gives the grid's result, bit for bit). Both causes were in the
+# Rust core regressions (found by the grid; fixed in rust/model/walker.rs).
+_GRID = dict(ps.parse_axis(s) for s in ps.DECORATOR_GRID)
+
+
+def _grid_point(amp: int, omega: int, offset: int, slope: int) -> dict[str, np.ndarray]:
+    idx = {"amp": amp, "omega": omega, "offset": offset, "slope": slope}
+    return {k: _GRID[k][idx[k] : idx[k] + 1] for k in idx}
+
+
+def test_touchdown_onto_the_other_foot_ends_legs_crossed():
+    """With stance A and the ladder closing, foot B reaches foot A's spot: θ1 = θ2, so the
+    touchdown guard h_B and the legs_crossed guard s_B − s_A vanish at the same instant. When
+    the touchdown wins the tie, the core's impact map into double support with coincident feet
+    sets θ1 = θ2 = 0 (the hip jumps by l(1 − cos θ1)), after which the flow ends `numerical`
+    (all 3 `numerical` endings of the grid before the windows were fixed, the 1 after), or A
+    lifts and the legs stay crossed unnoticed until `flight`/`fall`. MODEL.md §4: that is
+    `legs_crossed`."""
+    # Grid point amp 90°, omega 3.24 rad/s, offset 0, flat (hip mount): `numerical` at 2.70 s
+    # right after touchdown B with feet_s (0.29584808438264015, 0.29584808438264015).
+    res = ps.evaluate(ps.StudyConfig(), _grid_point(29, 2, 1, 0))
+    assert res["status"][0] == "legs_crossed", (res["status"][0], res["t_end"][0])
+    # The same from one state: stance A, legs 5e-6 rad from closed, closing at 0.017 rad/s.
+    sim = Simulator(Params.preset("stepladder"), 1, num_threads=1)
+    sim.set_decorator_fourier(np.array([math.radians(30.0)]), np.array([[0.2918912714542241]]),
+                              np.array([[9.448275862068966]]), np.array([[0.0]]))
+    q = np.array([[0.16431708740388087, 0.0, -0.42935436418442724, -0.4293591789795544,
+                   0.7529725238069366]])
+    qd = np.array([[0.0, 0.0, -1.0776515833716145, -1.060945285254587, -1.7056217991006302]])
+    sim.set_state("A", q, qd, t=2.8968580907505244)
+    sim.advance(0.01, until="touchdown")
+    jump = np.abs(sim.q[0, 2:4] - q[0, 2:4]).max()
+    assert sim.status[0] == "legs_crossed" or jump < 1e-3, (sim.status[0], sim.q[0], jump)
+
+
+def test_resting_foot_that_must_slide_is_no_painleve_case():
+    """Stance B, A in the air: B sticks at the edge of its friction cone, drifting backwards at
+    2.4e-9 m/s (integration residual). The core accepts it as at rest for sticking
+    (|v_t| ≤ REST_SPEED = 1e-8 m/s) but for sliding decides the direction by the velocity
+    above 1e-9 m/s, so slide+ (the direction its acceleration wants) is refused; the foot keeps
+    sticking outside the cone (the slip_start event leaves it 'stick') until λ_n = 0, where no
+    state is left: `painleve`. The reference finds slide+ consistent (λ_n = 4.7 N, a_t > 0)."""
+    # Grid point amp 66.6°, omega 3.86 rad/s, offset −30°, slope 6° (hip mount): `painleve`
+    # at 2.3506 s, 11 ms after the refused slip_start of B.
+    res = ps.evaluate(ps.StudyConfig(), _grid_point(21, 3, 0, 2))
+    assert res["status"][0] != "painleve", res["t_end"][0]
+    # The same from the state at that ending (B sliding+ from rest, v_t = −2.4e-9 m/s).
+    p = Params.preset("stepladder").replace(slope=math.radians(6.0))
+    q = [0.7476560072959948, -0.060658514358833945, 0.5219677986555442, 0.4836473427423506,
+         -0.1288174211364979]
+    qd = [0.4166222318068036, -0.12933286751795042, 1.7235013272316315, 2.079718444492013,
+          -4.218925339292245]
+    t0, amp, omega = 2.350551854322769, 1.1615467090858813, 3.8620689655172415
+    assert ref.consistent_contacts(p.to_dict(), q, qd, -amp * omega**2 * math.sin(omega * t0),
+                                   ("B",)) == [("off", "slide+")]
+    sim = Simulator(p, 1, num_threads=1)
+    sim.set_decorator_fourier(np.array([-math.radians(30.0)]), np.array([[amp]]),
+                              np.array([[omega]]), np.array([[0.0]]))
+    sim.set_state(["off,slide+"], np.array([q]), np.array([qd]), t=t0)
+    sim.advance(0.001)
+    assert sim.status[0] != "painleve"
 
 
 # --- identification --------------------------------------------------------------------------
@@ -214,6 +314,51 @@ def test_cli_help(module, capsys):
         module.main(["--help"])
     assert e.value.code == 0
     assert "usage" in capsys.readouterr().out
+
+
+def test_clis_write_their_outputs_from_any_folder(tmp_path, monkeypatch):
+    """Outside the repository: the default picture goes to the working directory, a folder
+    in a given path is created."""
+    monkeypatch.chdir(tmp_path)
+    assert lc.main(["--slope-min", "3", "--slope-max", "3"]) == 0
+    assert (tmp_path / "limit_cycle.png").stat().st_size > 0
+    args = ["--axis", "amp=10,20", "--axis", "omega=12", "--settle-cycles", "1",
+            "--eval-cycles", "1", "--mount", "hip", "leg_b"]
+    assert ps.main([*args, "--csv", "out/grid.csv", "--png", "out/pics/grid.png"]) == 0
+    assert (tmp_path / "out" / "pics" / "grid.png").stat().st_size > 0
+    assert "leg_b" in (tmp_path / "out" / "grid.csv").read_text()
+    exp, truth = idf.demo_experiment()
+    t = np.linspace(0.0, 0.7, 15)
+    meas = idf.synthesize(exp, ["m_hip"], np.array([truth["m_hip"]]), t, ["theta1", "theta2"], 1e-3)
+    idf.write_measurements("video.csv", meas)
+    assert idf.main(["video.csv", "--fit", "m_hip", "--png", "fit/identify.png"]) == 0
+    assert (tmp_path / "fit" / "identify.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    ("module", "args"),
+    [(lc, []), (ps, ["--axis", "amp=10,20", "--axis", "omega=12"]), (idf, ["--demo"])],
+)
+@pytest.mark.parametrize("bad", ["file/x.png", "folder"])
+def test_cli_unwritable_output_is_a_usage_error(module, args, bad, tmp_path, capsys):
+    """Checked before the study runs: exit status 2 and one line naming the path."""
+    (tmp_path / "file").write_text("")
+    (tmp_path / "folder").mkdir()
+    path = str(tmp_path / bad)
+    with pytest.raises(SystemExit) as e:
+        module.main([*args, "--png", path])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith(f"python -m {module.__name__}: error: --png {path}: ")
+    assert ("is not a folder" if bad.startswith("file") else "is a folder") in err[-1]
+    assert not os.path.exists(tmp_path / "file" / "x.png")
+
+
+def test_identify_cli_reports_a_missing_file(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        idf.main([str(tmp_path / "none.csv")])
+    assert e.value.code == 2
+    assert "No such file" in capsys.readouterr().err
 
 
 def test_identify_decorator_motion_and_torso_mass_from_angles():

@@ -713,8 +713,12 @@ impl Walker {
                         Contact::Slide(s) => {
                             let vt = foot_velocity(p, gr, &ang, &qd, k)[0];
                             let at_t = foot_acceleration(p, gr, &ang, &qd, &qdd, k)[0];
+                            // Below REST_SPEED the foot may stick, so the slip direction
+                            // is the acceleration's there too (with 1e-9 m/s a foot
+                            // drifting at 2.4e-9 m/s could neither stick nor slide the way
+                            // it accelerates: a `painleve` on a 6° slope, measured).
                             lam[1] >= -ft
-                                && (if vt.abs() > 1e-9 {
+                                && (if vt.abs() > REST_SPEED {
                                     vt * f64::from(s) > 0.0
                                 } else {
                                     at_t * f64::from(s) >= -at
@@ -1249,6 +1253,16 @@ impl HybridSystem<NX> for Walker {
         match guard {
             GuardId::Touchdown(k) => {
                 let k = usize::from(k);
+                // Stepladder gait: a swing foot landing on the other foot (θ1 = θ2, s_B = s_A:
+                // the touchdown and legs_crossed guards vanish together) has crossed the legs;
+                // mapped into double support instead, the coincident feet broke the arch's
+                // projection (0.43 rad moved, energy created, then `numerical`).
+                if self.opts.gait == Gait::Stepladder {
+                    let (_, _, _, ds) = self.heights(x);
+                    if ds <= 1e-9 * self.params.l() {
+                        return stop(Failure::LegsCrossed);
+                    }
+                }
                 if self.opts.gait == Gait::Compass {
                     let (_, _, _, ds) = self.heights(x);
                     let ahead = if k == 1 { ds } else { -ds };

@@ -48,9 +48,12 @@ Per point (one CSV row):
   ``PERIODIC_TOL``; NaN: not periodic yet), and ``cycle_residual`` = that difference for m = 1;
 - ``closed_touchdowns``: touchdowns at which the two feet coincide (|s_A − s_B| <
   ``CLOSED_FEET``), i.e. the ladder closed, θ1 = θ2. There the touchdown and ``legs_crossed``
-  guards vanish together, and the core's touchdown map into double support is degenerate (it
-  sets θ1 = θ2 = 0, moving the hip; the next flow ends ``numerical``): every ``numerical``
-  ending of the decorator grid is one (see ``tests/test_analysis.py``).
+  guards vanish together; when the touchdown wins the tie, the core's map into double support
+  with coincident feet is degenerate (it sets θ1 = θ2 = 0, moving the hip, and the next flow
+  ends ``numerical``; or A lifts and the crossed legs go unnoticed until ``flight`` or
+  ``fall``). Every ``numerical`` ending of the decorator grid is one; such a point's failure
+  is ``legs_crossed`` in truth (a strict xfail in ``tests/test_analysis.py`` until the core
+  is fixed).
 
 The optimizer (:func:`optimize`) looks for the energy-optimal open-loop regime: a
 diagonal-covariance evolution strategy ((μ, λ) selection, cross-entropy update of the
@@ -113,6 +116,8 @@ ANGLE_KEYS = {
     "half_angle",
     "slope",
 }
+#: Colour of a heat-map cell without data (every point failed / none advances).
+EMPTY_CELL = "0.35"
 #: The CLI's default decorator grid: MODEL.md §7's 8100 single sinusoids.
 DECORATOR_GRID = ("amp=5:90:30", "omega=2:20:30", "offset=-30,0,30", "slope=0,3,6")
 IMPULSE_GRID = ("impulse=0.5:8:31", "direction=-90:90:61")
@@ -265,8 +270,7 @@ def _simulate(cfg: StudyConfig, mount: str, cycle_len: float, split: float | Non
             sim.advance(cycle_len)
         collect()
         shapes.append(np.column_stack([sim.q[:, 2:4], sim.qd]))
-    if s0 is None:  # no settling cycles
-        raise ValueError("settle_cycles and eval_cycles must be ≥ 1")
+    assert s0 is not None and e0 is not None and airborne0 is not None  # settle_cycles ≥ 1
     return _Run(
         status=list(sim.status), t_end=sim.t.copy(), s0=s0, s1=_positions(p_list, sim.q),
         e0=e0, e1=energy(), airborne0=airborne0, window_events=window,
@@ -351,9 +355,9 @@ def evaluate(cfg: StudyConfig, points: dict[str, np.ndarray]) -> dict[str, np.nd
     label = np.full(n, FAILED, dtype=object)
     air = np.full((n, 2), np.nan)
     period = np.full(n, np.nan)
-    for i in np.nonzero(ok)[0]:
-        m = measure_walking(events[i], s0[i, [0, 2]], s1[i, [0, 2]], cycles,
-                            airborne_start=airborne0[i])
+    for i in np.nonzero(ok)[0].tolist():
+        m = measure_walking(events[i], s0[i, [0, 2]].tolist(), s1[i, [0, 2]].tolist(), cycles,
+                            airborne_start=airborne0[i].tolist())
         label[i] = m.label
         air[i] = m.air
         tds = [e["t"] for e in events[i] if e["type"] == "touchdown" and e["foot"] == "B"]
@@ -474,9 +478,9 @@ def _cell_maps(result: dict[str, np.ndarray], shape: tuple[int, ...]) -> dict[st
     other = tuple(range(2, len(shape)))
     best_adv = np.full(shape[:2], np.nan)
     best_ct = np.full(shape[:2], np.nan)
-    any_alive = alive.any(axis=other) if other else alive
-    any_adv = adv_pts.any(axis=other) if other else adv_pts
-    any_walk = walk_pts.any(axis=other) if other else walk_pts
+    any_alive = np.asarray(alive.any(axis=other) if other else alive)
+    any_adv = np.asarray(adv_pts.any(axis=other) if other else adv_pts)
+    any_walk = np.asarray(walk_pts.any(axis=other) if other else walk_pts)
     with warnings.catch_warnings():  # all-NaN cells are masked out below
         warnings.simplefilter("ignore", RuntimeWarning)
         adv_best_all = np.nanmax(adv, axis=other) if other else adv
@@ -497,8 +501,9 @@ def plot_heatmaps(
 ) -> None:
     """The first two axes as y/x; over the remaining axes per cell: the best advance per cycle
     of the slower foot among points without failure (+: some point advances, *: some point
-    walks by MODEL.md §9), the lowest cost of transport among advancing points (grey: none),
-    and the most common outcome (§9 label, or the failure).
+    walks by MODEL.md §9), the lowest cost of transport among advancing points, and the most
+    common outcome (§9 label, or the failure). Dark grey (:data:`EMPTY_CELL`): no such point
+    (the diverging map's zero is a light grey).
 
     With a ``mount`` column of several mounts (rows mount-major, each the grid of `axes`),
     one column of panels per mount, side by side, on shared colour scales."""
@@ -527,6 +532,8 @@ def plot_heatmaps(
         v = np.asarray(axes[k], dtype=float)
         v = np.degrees(v) if k in ANGLE_KEYS else v
         d = (v[-1] - v[0]) / max(len(v) - 1, 1) / 2
+        if d == 0:  # a one-value axis: a cell of width 10 % of the value (or 1)
+            d = 0.05 * abs(v[0]) or 0.5
         return v[0] - d, v[-1] + d
 
     units = {"omega": "rad/s", "impulse": "N s", "impulse2": "N s", "period": "s"}
@@ -559,14 +566,14 @@ def plot_heatmaps(
              {"vmin": cot_lim[0], "vmax": cot_lim[1]}, "lowest CoT (advancing points)"),
         )
         for a, data, lab, cmap, kw, ttl in panels:
-            a.set_facecolor("0.85")
+            a.set_facecolor(EMPTY_CELL)
             im = a.imshow(data.astype(float), origin="lower", aspect="auto", extent=extent,
                           cmap=cmap, **kw)
             fig.colorbar(im, ax=a, label=lab)
             a.set(xlabel=label(names[1]), ylabel=label(names[0]), title=head + ttl)
         if not m["any_adv"].any():
             ax[1, c].text(0.5, 0.5, "no point advances", transform=ax[1, c].transAxes,
-                          ha="center")
+                          ha="center", color="white")
         for key, marker, lab in (("any_adv", "k+", "advances"), ("any_walk", "g*", "walks (§9)")):
             if m[key].any():
                 ys, xs = np.nonzero(m[key])
@@ -594,6 +601,8 @@ class OptimumResult:
     speed: float
     history: list[float]
     evaluations: int
+    #: The best candidate advances (else `cost_of_transport` is the penalty 1e3 − progress).
+    advances: bool = True
 
 
 def optimize(
@@ -621,7 +630,7 @@ def optimize(
     mean = (lo + hi) / 2 if x0 is None else np.array([x0[k] for k in names], dtype=float)
     sigma = (hi - lo) / (4 if x0 is None else 8)
     mu = max(2, popsize // 4)
-    best: tuple[float, np.ndarray, float] = (np.inf, mean.copy(), np.nan)
+    best: tuple[float, np.ndarray, float, bool] = (np.inf, mean.copy(), np.nan, False)
     history = []
     fixed = fixed or {}
     for _ in range(generations):
@@ -633,7 +642,8 @@ def optimize(
         score = np.where(r["advances"], r["cost_of_transport"], 1e3 - np.nan_to_num(r["distance"]))
         order = np.argsort(score)
         if score[order[0]] < best[0]:
-            best = (float(score[order[0]]), x[order[0]].copy(), float(r["speed"][order[0]]))
+            k = order[0]
+            best = (float(score[k]), x[k].copy(), float(r["speed"][k]), bool(r["advances"][k]))
         history.append(best[0])
         elite = x[order[:mu]]
         mean = elite.mean(axis=0)
@@ -644,6 +654,7 @@ def optimize(
         best[2],
         history,
         generations * popsize,
+        best[3],
     )
 
 
@@ -723,6 +734,8 @@ def main(argv: list[str] | None = None) -> int:
     phys = {k: v for k, v in fixed.items() if k in PARAM_FIELDS}
     motion = {k: v for k, v in fixed.items() if k not in PARAM_FIELDS}
     mounts = list(dict.fromkeys(args.mount))
+    if args.actuation == "impulse" and mounts != ["hip"]:
+        ap.error("--mount: the impulse study has no decorator (4-DOF), so no mount")
     cfg = StudyConfig(
         actuation=args.actuation,
         params=phys,
@@ -741,17 +754,19 @@ def main(argv: list[str] | None = None) -> int:
     pts = grid(axes)
     n = len(next(iter(pts.values())))
     pts.update({k: np.full(n, v) for k, v in motion.items()})
-    pts = with_mounts(pts, mounts)
+    if args.actuation == "decorator":
+        pts = with_mounts(pts, mounts)
     res = evaluate(cfg, pts)
     print(summary(res))
     if args.csv:
         write_csv(res, args.csv)
         print(f"wrote {args.csv}")
     if args.png:
+        where = f" per mount, mount {' vs '.join(mounts)}" if "mount" in res else ""
         plot_heatmaps(
             res, axes, args.png,
-            title=f"{args.actuation} open loop, {n} points per mount, mount "
-            + " vs ".join(mounts) + f", {args.settle_cycles} + {args.eval_cycles} cycles",
+            title=f"{args.actuation} open loop, {n} points{where}, "
+            f"{args.settle_cycles} + {args.eval_cycles} cycles",
         )
         print(f"wrote {args.png}")
     if args.optimize:
@@ -763,8 +778,7 @@ def main(argv: list[str] | None = None) -> int:
                 lo, hi = math.radians(lo), math.radians(hi)
             bounds[k.strip()] = (lo, hi)
         for mount in mounts:
-            sel = res["mount"] == mount
-            adv = res["advances"] & sel
+            adv = res["advances"] & (_mount_column(res) == mount if "mount" in res else True)
             # Start from the grid's cheapest advancing point of this mount when there is one.
             x0 = None
             if adv.any():
@@ -787,8 +801,10 @@ def main(argv: list[str] | None = None) -> int:
                 for k, v in opt.x.items()
             }
             print(
-                f"mount {mount}: optimum ({opt.evaluations} evaluations, angles in deg): {shown} "
-                f"CoT {opt.cost_of_transport:.4f} speed {opt.speed:.4f} m/s"
+                (f"mount {mount}: " if "mount" in res else "")
+                + f"optimum ({opt.evaluations} evaluations, angles in deg): {shown} "
+                + (f"CoT {opt.cost_of_transport:.4f} speed {opt.speed:.4f} m/s" if opt.advances
+                   else "no candidate advances")
             )
     return 0
 
