@@ -176,7 +176,7 @@ def test_a_points_result_does_not_depend_on_its_batch(tmp_path):
 
 # The study's failure endings, reproduced in isolation (each point of the 8100-point decorator
 # grid, MODEL.md §7, run alone gives the grid's result, bit for bit). Both causes were in the
-# Rust core regressions (found by the grid; fixed in rust/model/walker.rs).
+# Rust core (fixed in rust/model/walker.rs); these are their regression tests.
 _GRID = dict(ps.parse_axis(s) for s in ps.DECORATOR_GRID)
 
 
