@@ -121,6 +121,7 @@ class VariantConfig:
     options: dict[str, Any] = field(default_factory=dict)  # merged over env.options
     reward: dict[str, float] = field(default_factory=dict)  # merged over [reward]
     ppo: dict[str, Any] = field(default_factory=dict)  # merged over [ppo]
+    evaluate: dict[str, Any] = field(default_factory=dict)  # merged over [evaluate]
     total_timesteps: int = 0  # 0 → search.total_timesteps
     max_episode_steps: int = 0  # 0 → env.max_episode_steps
     seeds: list[int] = field(default_factory=list)  # [] → search.seeds
@@ -333,8 +334,8 @@ def validate(cfg: Config) -> None:
     _check(e.tol > 0, "evaluate.tol", "must be > 0")
     _check(e.jacobian_eps > 0, "evaluate.jacobian_eps", "must be > 0")
     for b in e.baselines:
-        _check(b in ("zero", "random", "feedback"), "evaluate.baselines",
-               f"entries are zero, random, feedback: {b!r}")
+        _check(b in ("zero", "random", "feedback", "stepper"), "evaluate.baselines",
+               f"entries are zero, random, feedback, stepper: {b!r}")
     _check(s.parallel >= 1, "search.parallel", "must be >= 1")
     _check(s.total_timesteps > 0, "search.total_timesteps", "must be > 0")
     _check(s.budget_minutes > 0, "search.budget_minutes", "must be > 0")
@@ -348,6 +349,8 @@ def validate(cfg: Config) -> None:
                "must be a non-empty name")
         unknown = [k for k in v.ppo if k not in {f.name for f in dataclasses.fields(PPOConfig)}]
         _check(not unknown, f"search.variant[{i}].ppo", f"has unknown key {unknown[:1]}")
+        unknown = [k for k in v.evaluate if k not in {f.name for f in dataclasses.fields(EvaluateConfig)}]
+        _check(not unknown, f"search.variant[{i}].evaluate", f"has unknown key {unknown[:1]}")
         unknown = [k for k in v.reward if k not in
                    {f.name for f in dataclasses.fields(RewardConfig)}]
         _check(not unknown, f"search.variant[{i}].reward", f"has unknown key {unknown[:1]}")

@@ -36,7 +36,7 @@ import numpy as np
 from stepladder_env.analysis.walking import WalkingMeasure
 from training.closed_loop import Trajectory, geometry_of, rollout
 from training.gait import GaitReport, Section, analyze_gait, passive_fixed_point
-from training.policies import OpeningFeedback, RandomPolicy, TrainedPolicy, ZeroPolicy
+from training.policies import DecoratorStepper, OpeningFeedback, RandomPolicy, TrainedPolicy, ZeroPolicy
 
 
 @dataclass
@@ -200,7 +200,7 @@ def evaluate_policy(task_config: dict[str, Any], policy, ecfg,
 
 def baseline_policies(names: list[str], task_config: dict[str, Any], seed: int):
     """The named baselines that apply to the task ("feedback": hip-impulse stepladder only,
-    with its stance as the target opening)."""
+    with its stance as the target opening; "stepper": the decorator on leg B, target action)."""
     act_dim = 2 if task_config["actuation"] == "impulse" else 1
     out = []
     for n in names:
@@ -211,6 +211,9 @@ def baseline_policies(names: list[str], task_config: dict[str, Any], seed: int):
         elif n == "feedback" and act_dim == 2 and task_config["gait"] == "stepladder":
             out.append(OpeningFeedback(task_config["impulse_max"],
                                        alpha_star=task_config["stance_half_angle"]))
+        elif (n == "stepper" and act_dim == 1 and task_config.get("decorator_mount") == "leg_b"
+              and task_config["decorator_action"] == "target"):
+            out.append(DecoratorStepper(task_config["control_dt"], task_config["theta3_max"]))
     return out
 
 

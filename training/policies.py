@@ -54,6 +54,49 @@ class PeriodicSchedule:
         return np.broadcast_to(row, (obs.shape[0], self.act_dim)).copy()
 
 
+class DecoratorStepper:
+    """The contact-switched decorator controller of :mod:`stepladder_env.analysis.stepper`
+    (six phases: lift, swing, settle B, then A) on the decorator env's target action: the
+    feet's contact flags (observation 10, 11) advance each walker's phase; the phase's
+    target angle [rad] is sent as θ3* / theta3_max. Stateful per row; a decision index 0
+    starts every row at phase 0."""
+
+    def __init__(self, control_dt: float, theta3_max: float, stepper=None):
+        from stepladder_env.analysis.stepper import DEFAULT
+
+        self.name, self.act_dim = "stepper", 1
+        self.stepper = stepper or DEFAULT
+        self.dt, self.scale = float(control_dt), float(theta3_max)
+        if max(abs(t) for t in self.stepper.targets) > self.scale:
+            raise ValueError(f"the stepper's targets exceed theta3_max = {self.scale} rad")
+        self.phase = np.zeros(0, int)
+        self.t_in = np.zeros(0)
+        self._last_obs: np.ndarray | None = None
+
+    def __call__(self, obs: np.ndarray, step: int) -> np.ndarray:
+        n = obs.shape[0]
+        if step == 0 or self.phase.shape != (n,):
+            self.phase, self.t_in = np.zeros(n, int), np.zeros(n)
+        else:
+            # The observation is the state after the previous decision: advance the phases.
+            self.t_in += self.dt
+            off_a, off_b = obs[:, 10] < 0.5, obs[:, 11] < 0.5
+            s, p, t = self.stepper, self.phase, self.t_in
+            nxt = p.copy()
+            nxt[(p == 0) & off_b] = 1
+            nxt[(p == 1) & ~off_b] = 2
+            nxt[(p == 2) & (t >= s.settle[0] - 1e-9)] = 3
+            nxt[(p == 3) & off_a] = 4
+            nxt[(p == 4) & ~off_a] = 5
+            nxt[(p == 5) & (t >= s.settle[1] - 1e-9)] = 0
+            nxt[(p == 0) & (t > s.lift_timeout)] = 3
+            nxt[(p == 3) & (t > s.lift_timeout)] = 0
+            self.t_in[nxt != p] = 0.0
+            self.phase = nxt
+        targets = np.asarray(self.stepper.targets)[self.phase]
+        return (targets / self.scale)[:, None]
+
+
 class OpeningFeedback:
     """A hand-tuned hip-impulse feedback for the wide-stance stepladder (not learned).
 

@@ -97,6 +97,7 @@ def expand(cfg: Config) -> list[RunSpec]:
                          "max_episode_steps": v.max_episode_steps or cfg.env.max_episode_steps},
                     reward={**cfg.to_dict()["reward"], **v.reward},
                     ppo={**cfg.to_dict()["ppo"], **v.ppo},
+                    evaluate={**cfg.to_dict()["evaluate"], **v.evaluate},
                 )
                 validate_env(run_cfg)
                 specs.append(RunSpec(name, v.name, sweep, seed, run_cfg.to_dict(),

@@ -13,7 +13,8 @@ every generation is one batched :class:`~stepladder_env.Simulator` call over the
 Objective (maximized), per cycle of the window: Σ_k max(a_k, 0) − λ Σ_k |g_k| − 3 |d_A − d_B|,
 plus 0.02 × the fraction of the run survived (a run that falls is scored up to its fall, so
 that a motion which steps for a while ranks above standing still), minus κ × the spread (std)
-of each foot's advance per period (κ > 0 favours a motion that repeats every period). Writes a JSON report: the
+of each foot's advance per period (κ > 0 favours a motion that repeats every period).
+Writes a JSON report: the
 best motion with its §9 measure, the outcome counts (ok, fall, flight, legs_crossed, …) and
 the candidates evaluated per second.
 """
