@@ -44,7 +44,7 @@ def test_the_stepper_policy_walks_the_gym_env():
     obs, info = env.reset(seed=0)
     events, feet_s = [], []
     for k in range(2000):
-        obs, _, terminated, truncated, info = env.step(policy(obs[None, :], k)[0].astype(np.float32))
+        obs, _, terminated, _, info = env.step(policy(obs[None, :], k)[0].astype(np.float32))
         assert not terminated, info["failure"]
         if k >= 500:  # after settling (10 s)
             events.extend(info["events"])

@@ -151,6 +151,7 @@ class ClosedLoop:
             gait=c["gait"],
             contact=c["contact"],
             friction=c["friction"],
+            decorator_mount=c.get("decorator_mount", "hip"),
             num_threads=num_threads,
             fall_height=c["fall_height"],
             max_events=int(c["max_events"]),
@@ -258,8 +259,11 @@ class ClosedLoop:
         elif self.cfg["decorator_action"] == "target":
             self.sim.set_decorator_target(a[:, 0] * self.cfg["theta3_max"],
                                           self.cfg["drive_omega"])
-        else:
+        elif self.cfg["decorator_action"] == "accel":
             self.sim.set_decorator_accel(a[:, 0] * self.cfg["accel_max"])
+        else:
+            raise ValueError(f"the closed loop has no decorator_action {self.cfg['decorator_action']!r} "
+                             "(target, accel)")
 
     def step(self, actions: np.ndarray, duration: float | None = None,
              record_events: bool = True) -> StepResult:

@@ -54,6 +54,10 @@ class EnvConfig:
     id: str = "StepladderImpulse-v0"
     max_episode_steps: int = 200  # truncation (decisions)
     options: dict[str, Any] = field(default_factory=dict)
+    # "stepper": PPO learns a residual on the contact-switched decorator controller
+    # (training.residual; decorator env, target action): θ3* = stepper's + residual_max · a.
+    residual: str = ""
+    residual_max: float = 0.2  # [rad]
 
 
 @dataclass
@@ -312,6 +316,8 @@ def validate(cfg: Config) -> None:
     _check(r.env_threads >= 1, "run.env_threads", "must be >= 1")
     _check(r.checkpoint_freq >= 0, "run.checkpoint_freq", "must be >= 0")
     _check(cfg.env.max_episode_steps >= 1, "env.max_episode_steps", "must be >= 1")
+    _check(cfg.env.residual in ("", "stepper"), "env.residual", f"must be '' or 'stepper', got {cfg.env.residual!r}")
+    _check(cfg.env.residual_max > 0, "env.residual_max", "must be > 0 [rad]")
     _check(p.learning_rate > 0, "ppo.learning_rate", "must be > 0")
     _check(p.n_steps >= 2, "ppo.n_steps", "must be >= 2")
     _check(p.batch_size >= 2, "ppo.batch_size", "must be >= 2")

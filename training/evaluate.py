@@ -36,7 +36,7 @@ import numpy as np
 from stepladder_env.analysis.walking import WalkingMeasure
 from training.closed_loop import Trajectory, geometry_of, rollout
 from training.gait import GaitReport, Section, analyze_gait, passive_fixed_point
-from training.policies import DecoratorStepper, OpeningFeedback, RandomPolicy, TrainedPolicy, ZeroPolicy
+from training.policies import DecoratorStepper, OpeningFeedback, RandomPolicy, ZeroPolicy, load_policy
 
 
 @dataclass
@@ -230,7 +230,7 @@ def evaluate_run(run_dir: str | Path, ecfg=None, baselines: bool = True,
     cfg = load(run_dir / "config.toml")
     ecfg = ecfg or cfg.evaluate
     task_cfg = load_task_config(run_dir)
-    policy = TrainedPolicy.load(run_dir, model_file=model_file)
+    policy = load_policy(run_dir, cfg, task_cfg, model_file=model_file)
     results = {"ppo": evaluate_policy(task_cfg, policy, ecfg)[0]}
     if baselines:
         for b in baseline_policies(ecfg.baselines, task_cfg, ecfg.seed):

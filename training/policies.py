@@ -61,6 +61,8 @@ class DecoratorStepper:
     target angle [rad] is sent as θ3* / theta3_max. Stateful per row; a decision index 0
     starts every row at phase 0."""
 
+    PHASES = 6
+
     def __init__(self, control_dt: float, theta3_max: float, stepper=None):
         from stepladder_env.analysis.stepper import DEFAULT
 
@@ -71,30 +73,60 @@ class DecoratorStepper:
             raise ValueError(f"the stepper's targets exceed theta3_max = {self.scale} rad")
         self.phase = np.zeros(0, int)
         self.t_in = np.zeros(0)
-        self._last_obs: np.ndarray | None = None
 
-    def __call__(self, obs: np.ndarray, step: int) -> np.ndarray:
-        n = obs.shape[0]
-        if step == 0 or self.phase.shape != (n,):
+    def reset(self, n: int, mask: np.ndarray | None = None) -> None:
+        """Starts rows (all, or those of `mask`) at phase 0."""
+        if mask is None or self.phase.shape != (n,):
             self.phase, self.t_in = np.zeros(n, int), np.zeros(n)
         else:
-            # The observation is the state after the previous decision: advance the phases.
-            self.t_in += self.dt
-            off_a, off_b = obs[:, 10] < 0.5, obs[:, 11] < 0.5
-            s, p, t = self.stepper, self.phase, self.t_in
-            nxt = p.copy()
-            nxt[(p == 0) & off_b] = 1
-            nxt[(p == 1) & ~off_b] = 2
-            nxt[(p == 2) & (t >= s.settle[0] - 1e-9)] = 3
-            nxt[(p == 3) & off_a] = 4
-            nxt[(p == 4) & ~off_a] = 5
-            nxt[(p == 5) & (t >= s.settle[1] - 1e-9)] = 0
-            nxt[(p == 0) & (t > s.lift_timeout)] = 3
-            nxt[(p == 3) & (t > s.lift_timeout)] = 0
-            self.t_in[nxt != p] = 0.0
-            self.phase = nxt
-        targets = np.asarray(self.stepper.targets)[self.phase]
-        return (targets / self.scale)[:, None]
+            self.phase[mask], self.t_in[mask] = 0, 0.0
+
+    def observe(self, obs: np.ndarray) -> None:
+        """Advances the phases on the observation after a decision (one control period on)."""
+        self.t_in += self.dt
+        off_a, off_b = obs[:, 10] < 0.5, obs[:, 11] < 0.5
+        s, p, t = self.stepper, self.phase, self.t_in
+        nxt = p.copy()
+        nxt[(p == 0) & off_b] = 1
+        nxt[(p == 1) & ~off_b] = 2
+        nxt[(p == 2) & (t >= s.settle[0] - 1e-9)] = 3
+        nxt[(p == 3) & off_a] = 4
+        nxt[(p == 4) & ~off_a] = 5
+        nxt[(p == 5) & (t >= s.settle[1] - 1e-9)] = 0
+        nxt[(p == 0) & (t > s.lift_timeout)] = 3
+        nxt[(p == 3) & (t > s.lift_timeout)] = 0
+        self.t_in[nxt != p] = 0.0
+        self.phase = nxt
+
+    def action(self) -> np.ndarray:
+        """(N, 1) actions of the current phases: θ3* / theta3_max."""
+        return (np.asarray(self.stepper.targets)[self.phase] / self.scale)[:, None]
+
+    def features(self) -> np.ndarray:
+        """(N, 7): the phase one-hot and the time in it [s] (what a residual policy sees)."""
+        return np.concatenate([np.eye(self.PHASES)[self.phase], self.t_in[:, None]], axis=1)
+
+    def __call__(self, obs: np.ndarray, step: int) -> np.ndarray:
+        if step == 0 or self.phase.shape != (obs.shape[0],):
+            self.reset(obs.shape[0])
+        else:
+            self.observe(obs)
+        return self.action()
+
+
+class StepperResidual:
+    """A trained residual on the stepper: θ3* = stepper target + residual_max · a, the
+    policy seeing the observation with the stepper's phase features appended."""
+
+    def __init__(self, trained, control_dt: float, theta3_max: float, residual_max: float):
+        self.trained, self.base = trained, DecoratorStepper(control_dt, theta3_max)
+        self.name, self.act_dim = trained.name, 1
+        self.gain = residual_max / theta3_max
+
+    def __call__(self, obs: np.ndarray, step: int) -> np.ndarray:
+        base = self.base(obs, step)
+        a = self.trained(np.concatenate([obs, self.base.features()], axis=1), step)
+        return np.clip(base + self.gain * a, -1.0, 1.0)
 
 
 class OpeningFeedback:
@@ -146,3 +178,13 @@ class TrainedPolicy:
         x = obs if self.norm is None else self.norm.normalize_obs(obs)
         action, _ = self.model.predict(x, deterministic=True)
         return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+
+
+def load_policy(run_dir: str | Path, cfg, task_config: dict, model_file: str = "model.zip"):
+    """A run's trained policy as the evaluator runs it (with its stepper when the run trained
+    a residual on it, ``env.residual = "stepper"``)."""
+    trained = TrainedPolicy.load(run_dir, model_file=model_file)
+    if cfg.env.residual == "stepper":
+        return StepperResidual(trained, task_config["control_dt"], task_config["theta3_max"],
+                               cfg.env.residual_max)
+    return trained

@@ -317,12 +317,12 @@ def show_run(run_dir: str | Path, fps: int = 25, seconds: float = 10.0,
     from training.closed_loop import rollout
     from training.config import load
     from training.evaluate import compass_start, load_task_config, section_of
-    from training.policies import TrainedPolicy
+    from training.policies import load_policy
 
     run_dir = Path(run_dir)
     cfg = load(run_dir / "config.toml")
     task_cfg = load_task_config(run_dir)
-    policy = TrainedPolicy.load(run_dir)
+    policy = load_policy(run_dir, cfg, task_cfg)
     ecfg = cfg.evaluate
     traj = rollout(task_cfg, policy, 1, ecfg.steps, ecfg.seed, compass_start(task_cfg))[0]
     out_dir = run_dir / "show"

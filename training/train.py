@@ -79,7 +79,13 @@ def make_training_env(cfg, run_dir: Path | None = None, monitor_name: str = "mon
     raw = make_vec_env(cfg.env.id, cfg.run.num_envs, cfg.run.seed, cfg.run.env_threads,
                        cfg.env.max_episode_steps, cfg.task_options())
     timer = _timed_vec_env(raw)
-    monitor = VecMonitor(timer, filename=str(run_dir / monitor_name) if run_dir else None,
+    inner = timer
+    if cfg.env.residual == "stepper":
+        from training.residual import StepperResidualVecEnv
+
+        inner = StepperResidualVecEnv(timer, raw.config["control_dt"], raw.config["theta3_max"],
+                                      cfg.env.residual_max)
+    monitor = VecMonitor(inner, filename=str(run_dir / monitor_name) if run_dir else None,
                          info_keywords=("distance", "cost_of_transport", "failure"))
     n = cfg.normalize
     venv = VecNormalize(monitor, norm_obs=n.obs, norm_reward=n.reward, clip_obs=n.clip_obs,
