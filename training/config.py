@@ -126,6 +126,7 @@ class VariantConfig:
     reward: dict[str, float] = field(default_factory=dict)  # merged over [reward]
     ppo: dict[str, Any] = field(default_factory=dict)  # merged over [ppo]
     evaluate: dict[str, Any] = field(default_factory=dict)  # merged over [evaluate]
+    env: dict[str, Any] = field(default_factory=dict)  # over [env] (residual, residual_max)
     total_timesteps: int = 0  # 0 → search.total_timesteps
     max_episode_steps: int = 0  # 0 → env.max_episode_steps
     seeds: list[int] = field(default_factory=list)  # [] → search.seeds
@@ -316,7 +317,8 @@ def validate(cfg: Config) -> None:
     _check(r.env_threads >= 1, "run.env_threads", "must be >= 1")
     _check(r.checkpoint_freq >= 0, "run.checkpoint_freq", "must be >= 0")
     _check(cfg.env.max_episode_steps >= 1, "env.max_episode_steps", "must be >= 1")
-    _check(cfg.env.residual in ("", "stepper"), "env.residual", f"must be '' or 'stepper', got {cfg.env.residual!r}")
+    _check(cfg.env.residual in ("", "stepper"), "env.residual",
+           f"must be '' or 'stepper', got {cfg.env.residual!r}")
     _check(cfg.env.residual_max > 0, "env.residual_max", "must be > 0 [rad]")
     _check(p.learning_rate > 0, "ppo.learning_rate", "must be > 0")
     _check(p.n_steps >= 2, "ppo.n_steps", "must be >= 2")
@@ -357,6 +359,9 @@ def validate(cfg: Config) -> None:
         _check(not unknown, f"search.variant[{i}].ppo", f"has unknown key {unknown[:1]}")
         unknown = [k for k in v.evaluate if k not in {f.name for f in dataclasses.fields(EvaluateConfig)}]
         _check(not unknown, f"search.variant[{i}].evaluate", f"has unknown key {unknown[:1]}")
+        unknown = [k for k in v.env if k not in ("residual", "residual_max")]
+        _check(not unknown, f"search.variant[{i}].env",
+               f"has unknown key {unknown[:1]} (residual, residual_max)")
         unknown = [k for k in v.reward if k not in
                    {f.name for f in dataclasses.fields(RewardConfig)}]
         _check(not unknown, f"search.variant[{i}].reward", f"has unknown key {unknown[:1]}")

@@ -17,6 +17,8 @@ are evaluated once per env config by the same evaluator. Everything lands in
     search.json               everything, machine-readable
     runs/<run>/               every run directory (see training.train)
     best/                     a copy of the best run, with the pictures of training.show
+    pretrained/<mode>/        the best PPO run of each actuation (impulse, decorator): model,
+                              normalization and configs, replayed by `training.evaluate <dir>`
 
 Ranking: a detected cyclic gait without falls first, then stable before unstable or unknown,
 then net progress per episode d − E/(M g) (the env's reward without the fall term: forward
@@ -94,7 +96,8 @@ def expand(cfg: Config) -> list[RunSpec]:
                          "total_timesteps": v.total_timesteps or cfg.search.total_timesteps},
                     env={"id": v.env_id or cfg.env.id,
                          "options": {**cfg.env.options, **v.options, **sweep},
-                         "max_episode_steps": v.max_episode_steps or cfg.env.max_episode_steps},
+                         "max_episode_steps": v.max_episode_steps or cfg.env.max_episode_steps,
+                         **v.env},
                     reward={**cfg.to_dict()["reward"], **v.reward},
                     ppo={**cfg.to_dict()["ppo"], **v.ppo},
                     evaluate={**cfg.to_dict()["evaluate"], **v.evaluate},
@@ -297,6 +300,24 @@ def finish(cfg: Config, out_dir: Path, specs: list[RunSpec], results: list[RunRe
         "best": best and best["run"], "cyclic_gaits": [r["run"] for r in found],
         "rows": rows,
     }
+    # The best PPO run of each actuation (by the ranking) kept as a pretrained policy that
+    # `python -m training.evaluate <dir>` replays: model, normalization, resolved configs.
+    pretrained = {}
+    for r in rows:
+        if r.get("sanity") or r.get("baseline") or not r.get("run_dir"):
+            continue
+        mode = "decorator" if "Decorator" in r["env"] else "impulse"
+        if mode in pretrained:
+            continue
+        dest = out_dir / "pretrained" / mode
+        if dest.exists():
+            shutil.rmtree(dest)
+        dest.mkdir(parents=True)
+        for name in ("model.zip", "vecnormalize.pkl", "config.toml", "task_config.json"):
+            if (Path(r["run_dir"]) / name).exists():
+                shutil.copy2(Path(r["run_dir"]) / name, dest / name)
+        pretrained[mode] = {"run": r["run"], "dir": str(dest)}
+    summary["pretrained"] = pretrained
     if best is not None:
         best_dir = out_dir / "best"
         if best_dir.exists():
