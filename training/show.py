@@ -332,15 +332,39 @@ def show_run(run_dir: str | Path, fps: int = 25, seconds: float = 10.0,
     return paths + ([lc] if lc else [])
 
 
+def show_stepper(out_dir: str | Path, fps: int = 25, seconds: float = 10.0, video: bool = True,
+                 episode_seconds: float = 40.0) -> list[Path]:
+    """The pictures of the contact-switched decorator controller walking
+    `StepladderDecorator-v1` (stepladder_env.analysis.stepper), from rest at 0.35 rad."""
+    import gymnasium as gym
+
+    from training.closed_loop import rollout
+    from training.policies import DecoratorStepper
+
+    env = gym.make("StepladderDecorator-v1", control_dt=0.02, theta3_max=1.5, stance_half_angle=0.35,
+                   reset_noise=0.0)
+    config = env.unwrapped.config
+    policy = DecoratorStepper(config["control_dt"], config["theta3_max"])
+    traj = rollout(config, policy, 1, round(episode_seconds / config["control_dt"]), 0)[0]
+    return show_trajectory(config, traj, policy, Path(out_dir), fps, seconds, video)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m training.show", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("run_dir")
+    parser.add_argument("run_dir", help="a run directory, or with --stepper the output folder")
+    parser.add_argument("--stepper", action="store_true",
+                        help="draw the decorator controller of stepladder_env.analysis.stepper instead")
     parser.add_argument("--fps", type=int, default=25)
     parser.add_argument("--seconds", type=float, default=10.0, help="animation length [s]")
     parser.add_argument("--no-video", action="store_true", help="GIF only, no MP4")
     args = parser.parse_args(argv)
-    for p in show_run(args.run_dir, args.fps, args.seconds, not args.no_video):
+    if args.stepper:
+        Path(args.run_dir).mkdir(parents=True, exist_ok=True)
+        paths = show_stepper(args.run_dir, args.fps, args.seconds, not args.no_video)
+    else:
+        paths = show_run(args.run_dir, args.fps, args.seconds, not args.no_video)
+    for p in paths:
         print(p)
 
 
