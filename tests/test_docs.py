@@ -3,9 +3,9 @@
 - every relative link and image path of README.md, training/README.md and docs/*.md resolves to
   a file of the repository (and an anchor to a heading of the page it names);
 - README.md stays a front door: at most 12,000 characters, no timestamps;
-- the README's results table is the main job's table (docs/results/search_results.md) and every
-  cell of it is the landed docs/results/search_results.csv formatted as training/search.py
-  formats it;
+- the README's results table shows rows and columns of the main job's table
+  (docs/results/search_results.md), and every cell of it is the landed
+  docs/results/search_results.csv formatted as training/search.py formats it;
 - docs/performance.md carries the benchmark suite's tables as `python -m benchmarks.run` wrote
   them (docs/benchmarks/results.md).
 """
@@ -187,11 +187,21 @@ def formatted(row: dict[str, str], key, fmt: str) -> str:
 
 
 def test_readme_results_table_is_the_main_jobs_table():
-    readme = results_table(README.read_text(encoding="utf-8"), "README.md")
-    landed = results_table(RESULTS_MD.read_text(encoding="utf-8"), page_id(RESULTS_MD))
-    assert readme == landed, (
-        "the README's results table differs from docs/results/search_results.md: copy it from there"
-    )
+    """The README shows some rows and columns of the main job's table: each of its rows is the
+    landed table's row of that rank, restricted to the README's columns."""
+    header, _, *body = results_table(README.read_text(encoding="utf-8"), "README.md")
+    l_header, _, *l_body = results_table(RESULTS_MD.read_text(encoding="utf-8"), page_id(RESULTS_MD))
+    heads, l_heads = cells(header), cells(l_header)
+    missing = [h for h in heads if h not in l_heads]
+    assert not missing, f"README columns the main job's table does not have: {missing}"
+    landed = {cells(line)[0]: dict(zip(l_heads, cells(line))) for line in l_body}
+    assert len(body) >= 4, "the README's results table shows too few runs"
+    for line in body:
+        row = dict(zip(heads, cells(line)))
+        want = landed.get(row["#"])
+        assert want is not None, f"no run of rank {row['#']} in docs/results/search_results.md"
+        assert row == {h: want[h] for h in heads}, (
+            f"README row {row['#']} differs from docs/results/search_results.md: copy it from there")
 
 
 def test_readme_results_table_equals_the_landed_csv():
@@ -204,7 +214,7 @@ def test_readme_results_table_equals_the_landed_csv():
     with open(RESULTS_CSV, newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     by_rank = {row["rank"]: row for row in rows}
-    assert len(body) == len(rows), f"the table has {len(body)} runs, the CSV {len(rows)}"
+    assert len(body) <= len(rows), f"the table has {len(body)} runs, the CSV {len(rows)}"
     mismatches = []
     for line in body:
         values = cells(line)
