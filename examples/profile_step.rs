@@ -1,10 +1,12 @@
 //! Steps the benchmark's compass task (1024 envs, control_dt 0.02 s, 1 thread) a fixed number
 //! of times: a stable workload for `perf stat` / `perf record` while tuning the hot loop.
 //! `cargo run --release --example profile_step -- [steps] [task] [threads] [rtol] [envs]`,
-//! task: compass | impulse | decorator | training; envs default 1024.
+//! task: compass | impulse | decorator | decorator_legb | training; envs default 1024.
 use stepladder_env::batch::TaskBatch;
 use stepladder_env::hybrid::integrator::Method;
+use stepladder_env::model::dynamics::DecoratorMount;
 use stepladder_env::model::params::Params;
+use stepladder_env::model::walker::ModelOptions;
 use stepladder_env::rng::Rng;
 use stepladder_env::task::{Actuation, StepOut, TaskConfig, OBS_DIM};
 
@@ -32,6 +34,19 @@ fn main() {
             TaskConfig {
                 params: Params::stepladder(),
                 actuation: Actuation::Decorator,
+                ..TaskConfig::default()
+            },
+            0.1,
+        ),
+        // The decorator task with its drive reacting on leg B (StepladderDecorator-v1).
+        "decorator_legb" => (
+            TaskConfig {
+                params: Params::stepladder(),
+                actuation: Actuation::Decorator,
+                model: ModelOptions {
+                    mount: DecoratorMount::LegB,
+                    ..ModelOptions::default()
+                },
                 ..TaskConfig::default()
             },
             0.1,
