@@ -126,6 +126,7 @@ def test_open_loop_impulse_schedule_is_not_a_stable_gait():
 @pytest.mark.parametrize("options", [
     {"stance_half_angle": 0.8, "control_dt": 0.1, "reset_noise": 0.0},
     {"actuation": "decorator", "reset_noise": 0.0},
+    {"actuation": "decorator", "decorator_mount": "leg_b", "reset_noise": 0.0},
     {"preset": "goswami", "gait": "compass", "init": "goswami", "impulse_max": 1.0,
      "decision": "touchdown", "reset_noise": 0.0},
 ])
@@ -231,6 +232,15 @@ def test_smoke_train_save_load_evaluate_show(tmp_path):
                  "learning.png"):
         assert (run_dir / "show" / name).exists(), name
     assert all(p.exists() for p in paths)
+    # One evaluation feeds everything: the pictures' gait report (their titles: its summary) is
+    # the evaluation record's, the one behind the table row.
+    shown = json.loads((run_dir / "show" / "gait.json").read_text())
+    assert shown == json.loads(json.dumps(data["ppo"]["gait"], default=str))
+    from training.gait import GaitReport
+    title = GaitReport.from_dict(data["ppo"]["gait"]).summary()
+    row = data["ppo"]["row"]
+    if row.get("period"):
+        assert f"period {row['period']}" in title
     assert time.perf_counter() - t0 < 90
 
 

@@ -89,6 +89,7 @@ class Evaluation:
     episodes: list[EpisodeStats]
     gait: GaitReport
     gait_episodes: int  # episodes in which a cyclic gait was detected
+    gait_episode: int = 0  # the episode `gait` reports on (the first with a cyclic gait)
 
     def row(self) -> dict[str, Any]:
         """The flat numbers of the results table."""
@@ -194,7 +195,7 @@ def evaluate_policy(task_config: dict[str, Any], policy, ecfg,
         gait = analyze_gait(task_config, trajs[best], policy, section, ecfg.period_max,
                             ecfg.tol, ecfg.min_speed, ecfg.jacobian_eps, stability=True)
     ev = Evaluation(policy.name, [episode_stats(t, r) for t, r in zip(trajs, reports)], gait,
-                    len(found))
+                    len(found), best)
     return ev, trajs
 
 
@@ -241,7 +242,7 @@ def evaluate_run(run_dir: str | Path, ecfg=None, baselines: bool = True,
 
 def write_results(out_dir: Path, results: dict[str, Evaluation]) -> None:
     rows = [ev.row() for ev in results.values()]
-    data = {name: {"row": ev.row(), "gait": ev.gait.to_dict(),
+    data = {name: {"row": ev.row(), "gait": ev.gait.to_dict(), "gait_episode": ev.gait_episode,
                    "episodes": [asdict(e) for e in ev.episodes]} for name, ev in results.items()}
     (out_dir / "evaluation.json").write_text(json.dumps(data, indent=2, default=_json_default))
     (out_dir / "evaluation.md").write_text(markdown_table(rows, EVAL_COLUMNS) + "\n")

@@ -429,10 +429,20 @@ class GaitReport:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["residuals"] = {str(k): v for k, v in self.residuals.items()}
-        d["walking"] = None if self.walking is None else self.walking.to_dict()
+        w = self.walking
+        d["walking"] = w if w is None or isinstance(w, dict) else w.to_dict()
         if self.multipliers is not None:
             d["multipliers"] = [[m.real, m.imag] for m in self.multipliers]
         return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> GaitReport:
+        """The report `to_dict` wrote (its §9 measure kept as the dict it was written as)."""
+        d = dict(d)
+        d["residuals"] = {int(k): v for k, v in d.get("residuals", {}).items()}
+        if d.get("multipliers") is not None:
+            d["multipliers"] = [complex(re, im) for re, im in d["multipliers"]]
+        return cls(**d)
 
     def summary(self) -> str:
         if not self.found:

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from training.closed_loop import ClosedLoop, Trajectory, geometry_of, unit
-from training.gait import Section, analyze_gait, default_section, sample_section
+from training.gait import GaitReport, Section, analyze_gait, default_section, sample_section
 
 
 def _plt():
@@ -285,14 +285,18 @@ def plot_learning(run_dir: Path, out: Path) -> Path | None:
 
 def show_trajectory(config: dict[str, Any], traj: Trajectory, policy, out_dir: Path,
                     fps: int = 25, seconds: float = 10.0, video: bool = True,
-                    section: Section | None = None, ecfg=None) -> list[Path]:
-    """All pictures of one episode into `out_dir`."""
+                    section: Section | None = None, ecfg=None,
+                    report: GaitReport | None = None) -> list[Path]:
+    """All pictures of one episode into `out_dir`. `report`: the evaluation record's gait
+    report of this episode (the pictures' titles then say what the results table says);
+    without one the episode is analysed here."""
     out_dir.mkdir(parents=True, exist_ok=True)
     geo = geometry_of(config)
     kw = {} if ecfg is None else dict(k_max=ecfg.period_max, tol=ecfg.tol,
                                       min_speed=ecfg.min_speed, eps=ecfg.jacobian_eps)
     section = section or default_section(config, traj)
-    report = analyze_gait(config, traj, policy, section, **kw)
+    if report is None:
+        report = analyze_gait(config, traj, policy, section, **kw)
     samples, _ = sample_section(config, traj, section, policy)
     from training.gait import section_coordinates
 
@@ -324,10 +328,17 @@ def show_run(run_dir: str | Path, fps: int = 25, seconds: float = 10.0,
     task_cfg = load_task_config(run_dir)
     policy = load_policy(run_dir, cfg, task_cfg)
     ecfg = cfg.evaluate
-    traj = rollout(task_cfg, policy, 1, ecfg.steps, ecfg.seed, compass_start(task_cfg))[0]
+    # The evaluation record of the run (training.evaluate): the episode its table row's gait
+    # comes from and that gait report, so that pictures and table cannot disagree.
+    record_path = run_dir / "evaluation.json"
+    record = json.loads(record_path.read_text()).get("ppo") if record_path.exists() else None
+    episode = int(record.get("gait_episode", 0)) if record else 0
+    report = GaitReport.from_dict(record["gait"]) if record else None
+    trajs = rollout(task_cfg, policy, episode + 1, ecfg.steps, ecfg.seed, compass_start(task_cfg))
+    traj = trajs[episode]
     out_dir = run_dir / "show"
     paths = show_trajectory(task_cfg, traj, policy, out_dir, fps, seconds, video,
-                            section_of(ecfg, task_cfg), ecfg)
+                            section_of(ecfg, task_cfg), ecfg, report=report)
     lc = plot_learning(run_dir, out_dir / "learning.png")
     return paths + ([lc] if lc else [])
 
