@@ -13,6 +13,7 @@ slope, a red post at the start) scrolls under the walker.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -196,11 +197,14 @@ class WalkerRenderer:
         start_s: float = 0.0,
         distance: float | None = None,
         t: float | None = None,
+        footprints: Sequence[tuple[float, int]] = (),
     ) -> NDArray[np.uint8]:
         """The frame (height, width, 3) uint8 of the walker at q with contact codes `feet`.
 
         `start_s`: where the episode started along the slope [m] (the red post);
-        `distance`, `t`: written in the status line when given.
+        `distance`, `t`: written in the status line when given; `footprints`: (s along the
+        slope [m], foot 0 = A / 1 = B) where feet touched down, drawn as marks on the ground in
+        the leg's colour.
         """
         pts = self.points(np.asarray(q, dtype=np.float64))
         s_hip = float(self.tangent @ pts["hip"])
@@ -219,6 +223,13 @@ class WalkerRenderer:
         top = self.to_pixels(start_s * self.tangent + 0.18 * self.leg_length * self.normal, camera)
         c.segment(base, top, 1.5, START_POST)
         c.disk(top, 3.0, START_POST)
+        half = 0.5 * self.width / self.scale
+        for s_print, foot in footprints:
+            if abs(s_print - s_hip) <= half:
+                at = s_print * self.tangent
+                c.segment(self.to_pixels(at, camera),
+                          self.to_pixels(at - 0.03 * self.leg_length * self.normal, camera), 2.0,
+                          LEG_A if foot == 0 else LEG_B)
 
         px = {k: self.to_pixels(v, camera) for k, v in pts.items()}
         leg_hw = max(2.0, 0.025 * self.leg_length * self.scale)

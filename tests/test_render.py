@@ -99,3 +99,19 @@ def test_record_video(tmp_path):
     env.close()
     videos = list(folder.glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+def test_footprints_are_drawn_where_feet_touched_down():
+    from stepladder_env.rendering import LEG_A, LEG_B
+
+    env = gym.make("StepladderImpulse-v0", reset_noise=0.0)
+    env.reset(seed=0)
+    r = WalkerRenderer(env.unwrapped.params, draw_decorator=False)
+    q = env.unwrapped._batch.q[0]
+    feet = env.unwrapped._batch.feet[0]
+    plain = r.frame(q, feet)
+    marked = r.frame(q, feet, footprints=[(-0.3, 0), (1.2, 1), (50.0, 0)])  # the last off-screen
+    changed = np.any(plain != marked, axis=2)
+    assert changed.any()
+    colours = {tuple(c) for c in marked[changed]}
+    assert tuple(LEG_A) in colours and tuple(LEG_B) in colours

@@ -115,8 +115,16 @@ def animate(config: dict[str, Any], dense: dict[str, np.ndarray], out_dir: Path,
     if WalkerRenderer is not None:
         renderer = WalkerRenderer(config["params"], draw_decorator=geo.has_decorator)
         hip_s = geo.along(geo.hip(dense["q"]))
-        frames = [renderer.frame(q, f, start_s=s0, distance=float(s - s0), t=float(t))
-                  for q, f, t, s in zip(dense["q"], dense["feet"], dense["t"], hip_s)]
+        feet_s = np.stack([geo.along(dense["q"][:, 0:2]), geo.along(geo.foot_b(dense["q"]))], 1)
+        # Footprints: where a foot came down (off in one frame, on the ground in the next).
+        prints: list[tuple[float, int]] = []
+        frames = []
+        for i, (q, f, t, s) in enumerate(zip(dense["q"], dense["feet"], dense["t"], hip_s)):
+            if i > 0:
+                prints += [(float(feet_s[i, k]), k) for k in range(2)
+                           if dense["feet"][i - 1][k] == 0 and f[k] != 0]
+            frames.append(renderer.frame(q, f, start_s=s0, distance=float(s - s0), t=float(t),
+                                         footprints=prints))
     else:
         fig, ax = plt.subplots(figsize=(6, 3.6), dpi=80)
         frames = [_frame_matplotlib(fig, ax, geo, q, f, t, s0, geo.has_decorator,
