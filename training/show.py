@@ -147,10 +147,21 @@ def animate(config: dict[str, Any], dense: dict[str, np.ndarray], out_dir: Path,
 # --- plots ---------------------------------------------------------------------------------
 
 
-def plot_angles(dense, out: Path, has_dec: bool) -> Path:
+def plot_angles(dense, out: Path, has_dec: bool, events=()) -> Path:
+    """Angles and rates over the continuous replay; touchdowns of A (blue) and B (orange)
+    and lift-offs (dotted) marked from the episode's events."""
     plt = _plt()
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     names = ["θ1 (leg A)", "θ2 (leg B)", "θ3 (decorator)"][: 3 if has_dec else 2]
+    t_end = dense["t"][-1] if len(dense["t"]) else 0.0
+    for e in events:
+        if e["t"] > t_end or e.get("foot") not in ("A", "B"):
+            continue
+        colour = "tab:blue" if e["foot"] == "A" else "tab:orange"
+        style = {"touchdown": "-", "liftoff": ":"}.get(e["type"])
+        if style:
+            for ax in axes:
+                ax.axvline(e["t"], color=colour, linestyle=style, linewidth=0.5, alpha=0.35)
     for i, n in enumerate(names):
         axes[0].plot(dense["t"], dense["q"][:, 2 + i], label=n)
         axes[1].plot(dense["t"], dense["qd"][:, 2 + i], label=n)
@@ -311,7 +322,8 @@ def show_trajectory(config: dict[str, Any], traj: Trajectory, policy, out_dir: P
     keyed = [section_coordinates(geo, s.feet, s.q, s.qd, section.relabel) for s in samples]
     paths = []
     dense_all = dense_replay(config, traj, policy, 1.0 / fps)
-    paths.append(plot_angles(dense_all, out_dir / "angles.png", geo.has_decorator))
+    paths.append(plot_angles(dense_all, out_dir / "angles.png", geo.has_decorator,
+                             [e for step in traj.events for e in step]))
     cycle = 3 * report.stride_time if report.found else min(2.0, traj.duration / 4)
     paths.append(plot_phase(dense_all, samples, report, out_dir / "phase.png",
                             geo.has_decorator, cycle))
