@@ -61,3 +61,20 @@ def test_the_stepper_policy_walks_the_gym_env():
 def test_stepper_targets_must_fit_the_action_scale():
     with pytest.raises(ValueError, match="theta3_max"):
         DecoratorStepper(control_dt=0.02, theta3_max=0.2)
+
+
+def test_the_decorator_page_shows_the_records_numbers():
+    """docs/decorator.md's controller table is the record's runs, as the page rounds them."""
+    rec = json.loads(RECORD.read_text())
+    page = (RECORD.parents[1] / "decorator.md").read_text(encoding="utf-8")
+    for row in rec["runs"]:
+        if "label" not in row:
+            assert f"| {row['stance']:.2f} | {row['status']} |" in page
+            continue
+        net, air = row["net_per_cycle"], row["air_share"]
+        expected = (f"| {row['stance']:.2f} | **{row['label']}** | {row['cycles']} | "
+                    f"{1e3 * net[0]:.0f} / {1e3 * net[1]:.0f} mm | "
+                    f"{100 * air[0]:.0f} % / {100 * air[1]:.0f} % | {row['speed']:.3f} m/s | "
+                    f"{row['cost_of_transport']:.3f} | {row['cycle_time']:.2f} s "
+                    f"({100 * row['cycle_time_spread']:.0f} %) |")
+        assert expected in page, expected
