@@ -15,8 +15,14 @@
   foot's net, air and ground advance over a window of events, the label (walks, skates,
   mixed, stands, short), the phase sequence and the paper's five-phase cycle. Pure Python,
   used by the evaluator of ``training/``.
+- :mod:`~stepladder_env.analysis.decorator_gait` — the search for an open-loop periodic
+  decorator gait: CMA-ES over Fourier motions, each scored by the §9 measure
+  (``python -m stepladder_env.analysis.decorator_gait``).
+- :mod:`~stepladder_env.analysis.stepper` — a decorator controller switched by the feet's
+  contacts that walks `StepladderDecorator-v1` (MODEL.md §8), its CMA-ES refinement and its
+  record (``python -m stepladder_env.analysis.stepper``).
 
-Each of the three studies evaluates its candidates as one
-:class:`stepladder_env._core.Simulator` batch (N walkers per call, the GIL released), never a
-Python loop of single simulations.
+The studies evaluate their candidates as :class:`stepladder_env._core.Simulator` batches (N
+walkers per call, the GIL released: one per cycle length in the parameter study, one per
+generation in the searches), never a Python loop of single simulations.
 """
