@@ -83,19 +83,13 @@ class DecoratorStepper:
 
     def observe(self, obs: np.ndarray) -> None:
         """Advances the phases on the observation after a decision (one control period on)."""
+        from stepladder_env.analysis.stepper import next_phases
+
         self.t_in += self.dt
-        off_a, off_b = obs[:, 10] < 0.5, obs[:, 11] < 0.5
-        s, p, t = self.stepper, self.phase, self.t_in
-        nxt = p.copy()
-        nxt[(p == 0) & off_b] = 1
-        nxt[(p == 1) & ~off_b] = 2
-        nxt[(p == 2) & (t >= s.settle[0] - 1e-9)] = 3
-        nxt[(p == 3) & off_a] = 4
-        nxt[(p == 4) & ~off_a] = 5
-        nxt[(p == 5) & (t >= s.settle[1] - 1e-9)] = 0
-        nxt[(p == 0) & (t > s.lift_timeout)] = 3
-        nxt[(p == 3) & (t > s.lift_timeout)] = 0
-        self.t_in[nxt != p] = 0.0
+        n, s = len(self.phase), self.stepper
+        nxt = next_phases(self.phase, self.t_in, obs[:, 10] < 0.5, obs[:, 11] < 0.5,
+                          np.tile(s.settle, (n, 1)), np.full(n, s.lift_timeout))
+        self.t_in[nxt != self.phase] = 0.0
         self.phase = nxt
 
     def action(self) -> np.ndarray:

@@ -663,6 +663,10 @@ pub fn foot_acceleration(
 #[cfg(test)]
 mod tests {
     use super::*;
+    /// The Schur solver equals the dense 8 × 8 system as the module doc writes it, in every
+    /// contact state and for every mount: with a leg mount the dense system's first block is
+    /// A = D_ff + e_k D_3f as MODEL.md §8 writes it, the Schur solver's A⁻¹ Sherman–Morrison on
+    /// D_ff's Cholesky factor.
     #[test]
     fn schur_solver_matches_the_dense_kkt_system() {
         let mut rng = crate::rng::Rng::new(3);
@@ -679,37 +683,50 @@ mod tests {
             p.slope = 0.04;
             let gr = Ground::new(p.slope);
             for _ in 0..40 {
-                let q = Vector5::new(r(), r(), 0.8 * r(), 0.8 * r(), r());
+                let q = Vector5::new(r(), r(), 0.8 * r(), 0.8 * r(), 1.5 * r());
                 let ang = Angles::of(&q);
                 let d = mass_matrix(&p, &ang);
                 let d_ff = leading_block(&d);
                 let rhs_r = Vector4::new(r(), r(), r(), r()) * 50.0;
                 let b = [[r(), r()], [r(), r()]];
                 let rows = both_rows(&p, &gr, &ang);
-                for f0 in states {
-                    for f1 in states {
-                        let feet = [f0, f1];
-                        let fast = KktSystem::new(d_ff, rows, p.mu, rhs_r, b, [true; 2])
-                            .solve(feet)
-                            .unwrap();
-                        let slow = solve_kkt_dense(&d_ff, &rows, feet, p.mu, &rhs_r, &b).unwrap();
-                        let scale = 1.0 + slow.qdd_f.norm();
-                        assert!((fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale, "{feet:?}");
-                        for k in 0..2 {
-                            let ls = slow.lambda[k];
-                            assert!(
-                                (fast.lambda[k] - ls).norm() < 1e-9 * (1.0 + ls.norm()),
-                                "{feet:?} λ{k}: {} vs {}",
-                                fast.lambda[k],
-                                ls
-                            );
+                for mount in DecoratorMount::ALL {
+                    let m = MountRow::of(mount, &d);
+                    let mut a = d_ff;
+                    if let Some(m) = m {
+                        for c in 0..4 {
+                            a[(m.k, c)] += d[(4, c)];
                         }
-                        checked += 1;
+                    }
+                    for f0 in states {
+                        for f1 in states {
+                            let feet = [f0, f1];
+                            let fast =
+                                KktSystem::with_mount(d_ff, m, rows, p.mu, rhs_r, b, [true; 2])
+                                    .solve(feet)
+                                    .unwrap();
+                            let slow = solve_kkt_dense(&a, &rows, feet, p.mu, &rhs_r, &b).unwrap();
+                            let scale = 1.0 + slow.qdd_f.norm();
+                            assert!(
+                                (fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale,
+                                "{feet:?} {mount:?}"
+                            );
+                            for k in 0..2 {
+                                let ls = slow.lambda[k];
+                                assert!(
+                                    (fast.lambda[k] - ls).norm() < 1e-9 * (1.0 + ls.norm()),
+                                    "{feet:?} {mount:?} λ{k}: {} vs {}",
+                                    fast.lambda[k],
+                                    ls
+                                );
+                            }
+                            checked += 1;
+                        }
                     }
                 }
             }
         }
-        assert_eq!(checked, 2 * 40 * 16);
+        assert_eq!(checked, 2 * 40 * 3 * 16);
     }
 
     #[test]
@@ -770,58 +787,5 @@ mod tests {
             }
         }
         assert_eq!(checked, 2 * 50 * 3 * 3);
-    }
-
-    /// The leg mount's KKT system by Sherman–Morrison on D_ff's Cholesky factor equals the
-    /// dense 8 × 8 system assembled with the first block A = D_ff + e_k D_3f as MODEL.md §8
-    /// writes it, in every contact state.
-    #[test]
-    fn mounted_schur_solver_matches_the_dense_system() {
-        let mut rng = crate::rng::Rng::new(5);
-        let mut r = || rng.symmetric();
-        let states = [
-            Contact::Off,
-            Contact::Stick,
-            Contact::Slide(1),
-            Contact::Slide(-1),
-        ];
-        let mut checked = 0;
-        let mut p = Params::stepladder();
-        p.slope = 0.03;
-        let gr = Ground::new(p.slope);
-        for _ in 0..40 {
-            let q = Vector5::new(r(), r(), 0.8 * r(), 0.8 * r(), 1.5 * r());
-            let ang = Angles::of(&q);
-            let d = mass_matrix(&p, &ang);
-            let d_ff = leading_block(&d);
-            let rhs_r = Vector4::new(r(), r(), r(), r()) * 50.0;
-            let b = [[r(), r()], [r(), r()]];
-            let rows = both_rows(&p, &gr, &ang);
-            for mount in [DecoratorMount::LegA, DecoratorMount::LegB] {
-                let m = MountRow::of(mount, &d).unwrap();
-                let mut a = d_ff;
-                for c in 0..4 {
-                    a[(m.k, c)] += d[(4, c)];
-                }
-                for f0 in states {
-                    for f1 in states {
-                        let feet = [f0, f1];
-                        let fast =
-                            KktSystem::with_mount(d_ff, Some(m), rows, p.mu, rhs_r, b, [true; 2])
-                                .solve(feet)
-                                .unwrap();
-                        let slow = solve_kkt_dense(&a, &rows, feet, p.mu, &rhs_r, &b).unwrap();
-                        let scale = 1.0 + slow.qdd_f.norm();
-                        assert!((fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale, "{feet:?}");
-                        for k in 0..2 {
-                            let ls = slow.lambda[k];
-                            assert!((fast.lambda[k] - ls).norm() < 1e-9 * (1.0 + ls.norm()));
-                        }
-                        checked += 1;
-                    }
-                }
-            }
-        }
-        assert_eq!(checked, 40 * 2 * 16);
     }
 }

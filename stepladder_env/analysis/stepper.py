@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from stepladder_env import Params, Simulator
+from stepladder_env.analysis.decorator_gait import feet_along
 from stepladder_env.analysis.walking import measure_walking
 
 PHASES = ("lift B", "swing B", "settle B", "lift A", "swing A", "settle A")
@@ -76,12 +77,20 @@ class Setup:
         return Params.preset(self.preset).replace(**self.params)
 
 
-def feet_along(q: np.ndarray, l: float, slope: float) -> np.ndarray:
-    """(N, 2) positions of feet A and B along the slope [m]."""
-    t = np.array([math.cos(slope), -math.sin(slope)])
-    foot_a = q[:, 0:2]
-    foot_b = foot_a + l * np.stack([np.sin(q[:, 2]) - np.sin(q[:, 3]), np.cos(q[:, 2]) - np.cos(q[:, 3])], 1)
-    return np.stack([foot_a @ t, foot_b @ t], 1)
+def next_phases(phase: np.ndarray, t_in: np.ndarray, off_a: np.ndarray, off_b: np.ndarray,
+                settle: np.ndarray, lift_timeout: np.ndarray) -> np.ndarray:
+    """The phases after a control period (the table of the module doc), given the time spent
+    in the current ones and which feet are off the ground; `settle`: (N, 2) [s]."""
+    nxt = phase.copy()
+    nxt[(phase == 0) & off_b] = 1
+    nxt[(phase == 1) & ~off_b] = 2
+    nxt[(phase == 2) & (t_in >= settle[:, 0] - 1e-9)] = 3
+    nxt[(phase == 3) & off_a] = 4
+    nxt[(phase == 4) & ~off_a] = 5
+    nxt[(phase == 5) & (t_in >= settle[:, 1] - 1e-9)] = 0
+    nxt[(phase == 0) & (t_in > lift_timeout)] = 3
+    nxt[(phase == 3) & (t_in > lift_timeout)] = 0
+    return nxt
 
 
 @dataclass
@@ -130,16 +139,7 @@ def run(setup: Setup, steppers: list[Stepper], seconds: float, start: dict[str, 
         sim.advance(setup.control_dt)
         t_in += setup.control_dt
         feet = sim.feet
-        off_a, off_b = feet[:, 0] == 0, feet[:, 1] == 0
-        nxt = phase.copy()
-        nxt[(phase == 0) & off_b] = 1
-        nxt[(phase == 1) & ~off_b] = 2
-        nxt[(phase == 2) & (t_in >= settle[:, 0] - 1e-9)] = 3
-        nxt[(phase == 3) & off_a] = 4
-        nxt[(phase == 4) & ~off_a] = 5
-        nxt[(phase == 5) & (t_in >= settle[:, 1] - 1e-9)] = 0
-        nxt[(phase == 0) & (t_in > timeout)] = 3
-        nxt[(phase == 3) & (t_in > timeout)] = 0
+        nxt = next_phases(phase, t_in, feet[:, 0] == 0, feet[:, 1] == 0, settle, timeout)
         t_in[nxt != phase] = 0.0
         wrapped = (phase == 5) & (nxt == 0)
         phase = nxt
