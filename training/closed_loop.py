@@ -310,6 +310,24 @@ def section_mode(feet: np.ndarray) -> str | None:
     return SUPPORT_MODE.get((bool(feet[0] == STICK), bool(feet[1] == STICK)))
 
 
+#: ``set_state``'s name of each contact code (per foot).
+CONTACT_NAME = {OFF: "off", STICK: "stick", SLIDE_POS: "slide+", SLIDE_NEG: "slide-"}
+
+
+def settable_mode(feet: np.ndarray) -> str:
+    """The ``set_state`` mode of any contact state: "A", "B", "DS" when no foot slides, else
+    per foot, e.g. "slide+,stick"."""
+    return section_mode(feet) or ",".join(CONTACT_NAME[int(c)] for c in np.asarray(feet))
+
+
+def feet_of_mode(mode: str) -> np.ndarray:
+    """The contact codes (A, B) of a ``set_state`` mode (inverse of `settable_mode`)."""
+    if mode in ("A", "B", "DS"):
+        return np.array({"A": (1, 0), "B": (0, 1), "DS": (1, 1)}[mode], dtype=np.uint8)
+    code = {v: k for k, v in CONTACT_NAME.items()}
+    return np.array([code[name] for name in mode.split(",")], dtype=np.uint8)
+
+
 def state_from_stance(geo: Geometry, mode: str, angles: np.ndarray, rates: np.ndarray,
                       theta3: float = 0.0, theta3_d: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Extended (q, q̇) with the stance foot at the origin: angles (θ1, θ2), rates (θ̇1, θ̇2).

@@ -112,7 +112,7 @@ class EvaluateConfig:
     period_max: int = 4
     tol: float = 1e-3  # period residual ‖x_{j+k} − x_j‖∞ [rad, rad/s, m/s]
     min_speed: float = 5e-3  # a periodic gait slower than this is standing [m/s]
-    jacobian_eps: float = 1e-6  # finite-difference step of the return-map Jacobian
+    jacobian_eps: float = 1e-5  # finite-difference step of the return-map Jacobian (also at 10×)
     baselines: list[str] = field(default_factory=lambda: ["zero", "random"])
 
 

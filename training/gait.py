@@ -14,12 +14,22 @@ The exact post-touchdown state is not on the control grid; it is obtained by rep
 episode's actions open-loop on a fresh simulator and ending an ``advance`` on each event
 time (as ``rust/poincare.rs`` does), so the sample is the state ≲1e-9 s after the impact.
 
-Coordinates are translation-free (the stance foot at the origin) and use only the free
-coordinates of the contact mode: in double support with both feet sticking the equal-leg
-arch is rigid (q̇_f = 0, θ2 = 2γ − θ1), so the state is θ1 (and the decorator's θ3, θ̇3); in
-single support (θ1, θ2, θ̇1, θ̇2) (+ θ3, θ̇3). States with a sliding foot are compared in the
-full translation-free coordinates (θ1, θ2, θ3, ẋ_A, ẏ_A, θ̇1, θ̇2, θ̇3) but cannot be restarted
-(``Simulator.set_state`` takes sticking or free feet only), so their stability is not computed.
+Coordinates are translation-free (a foot on the ground at the origin) and use only the free
+coordinates of the contact state, so that every section state can be restarted with
+``Simulator.set_state`` (per foot "off" / "stick" / "slide±") and perturbed:
+
+- both feet sticking: the equal-leg arch is rigid (q̇_f = 0, θ2 = 2γ − θ1): θ1 (and the
+  decorator's θ3, θ̇3);
+- single support, stance foot sticking: (θ1, θ2, θ̇1, θ̇2) (+ θ3, θ̇3);
+- both feet on the ground, one or both sliding: the arch keeps θ2 = 2γ − θ1 and θ̇2 = −θ̇1,
+  and ṡ_B − ṡ_A = 2 l cos(θ1 − γ) θ̇1 (ṡ_k: foot k's speed along the slope). With one foot
+  sticking the arch has one degree of freedom, (θ1, [θ3,] θ̇1[, θ̇3]); with both sliding
+  (θ1, [θ3,] ṡ_A, θ̇1[, θ̇3]);
+- one foot on the ground, sliding: (θ1, θ2, [θ3,] v_k, θ̇1, θ̇2[, θ̇3]), v_k = ṡ_k of that foot.
+
+The mode key names the contact state ("DS", "A", "B", "SS" when relabelled, or
+"feet:<codes>" with a sliding foot), so a perturbed copy that ends in another contact state
+is reported, not compared.
 
 Stability: the return map P (k section crossings with the policy fixed) is differentiated by
 central finite differences, each perturbed copy restarted with ``set_state``; the gait is
@@ -48,12 +58,17 @@ import numpy as np
 from stepladder_env.analysis.walking import WalkingMeasure, measure_walking
 from training.closed_loop import (
     OFF,
+    SLIDE_POS,
+    STICK,
     ClosedLoop,
     Geometry,
     Trajectory,
+    feet_of_mode,
     geometry_of,
     section_mode,
+    settable_mode,
     state_from_stance,
+    unit_derivative,
 )
 
 #: Event times: a sampled touchdown must be within this of the recorded time [s].
@@ -108,36 +123,73 @@ class SectionState:
 
 
 def section_coordinates(geo: Geometry, feet, q, qd, relabel: bool) -> tuple[str, np.ndarray]:
-    """(mode key, translation-free coordinates) of a state; see the module docstring."""
+    """(mode key, translation-free free coordinates) of a state; see the module docstring."""
     q, qd = np.asarray(q, float), np.asarray(qd, float)
-    dec = [q[4], qd[4]] if geo.has_decorator else []
+    dec_q, dec_v = ([q[4]], [qd[4]]) if geo.has_decorator else ([], [])
     mode = section_mode(feet)
     if mode is None:
-        codes = "".join(str(int(c)) for c in feet)
-        full = [q[2], q[3], q[4], qd[0], qd[1], qd[2], qd[3], qd[4]]
-        if not geo.has_decorator:
-            full = [q[2], q[3], qd[0], qd[1], qd[2], qd[3]]
-        return f"feet:{codes}", np.array(full)
+        feet = np.asarray(feet)
+        key = "feet:" + "".join(str(int(c)) for c in feet)
+        speed = foot_speeds(geo, q, qd)
+        if feet[0] != OFF and feet[1] != OFF:
+            v = [speed[0]] if feet[0] >= SLIDE_POS and feet[1] >= SLIDE_POS else []
+            return key, np.array([q[2], *dec_q, *v, qd[2], *dec_v])
+        k = 0 if feet[0] != OFF else 1
+        return key, np.array([q[2], q[3], *dec_q, speed[k], qd[2], qd[3], *dec_v])
     if mode == "DS":
-        return "DS", np.array([q[2], *dec])
+        return "DS", np.array([q[2], *dec_q, *dec_v])
     if relabel:
         st, sw = (2, 3) if mode == "A" else (3, 2)
-        return "SS", np.array([q[st], q[sw], qd[st], qd[sw], *dec])
-    return mode, np.array([q[2], q[3], qd[2], qd[3], *dec])
+        return "SS", np.array([q[st], q[sw], qd[st], qd[sw], *dec_q, *dec_v])
+    return mode, np.array([q[2], q[3], qd[2], qd[3], *dec_q, *dec_v])
 
 
-def coordinates_to_state(geo: Geometry, key: str, x: np.ndarray, stance: str
+def foot_speeds(geo: Geometry, q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
+    """(ṡ_A, ṡ_B): the feet's velocities along the slope [m/s]."""
+    v_a = qd[0:2]
+    v_b = v_a + geo.l * (unit_derivative(q[2]) * qd[2] - unit_derivative(q[3]) * qd[3])
+    t = geo.tangent
+    return float(v_a @ t), float(v_b @ t)
+
+
+def feet_of_key(key: str) -> np.ndarray:
+    """The contact codes of a sliding state's mode key "feet:<codes>"."""
+    return np.array([int(c) for c in key.removeprefix("feet:")], dtype=np.uint8)
+
+
+def coordinates_to_state(geo: Geometry, key: str, x: np.ndarray, stance: str | None
                          ) -> tuple[str, np.ndarray, np.ndarray]:
-    """Inverse of `section_coordinates` for a settable mode: (mode, q, q̇)."""
+    """Inverse of `section_coordinates`: (``set_state`` mode, q, q̇)."""
     x = np.asarray(x, float)
+    dec = 1 if geo.has_decorator else 0
     if key == "DS":
         th1 = x[0]
-        th3, th3d = (x[1], x[2]) if geo.has_decorator else (0.0, 0.0)
+        th3, th3d = (x[1], x[2]) if dec else (0.0, 0.0)
         q = np.array([0.0, 0.0, th1, 2 * geo.slope - th1, th3])
         return "DS", q, np.array([0.0, 0.0, 0.0, 0.0, th3d])
-    if key not in ("SS", "A", "B"):
-        raise ValueError(f"mode {key!r} cannot be restarted (a sliding foot)")
-    th3, th3d = (x[4], x[5]) if geo.has_decorator else (0.0, 0.0)
+    if key.startswith("feet:"):
+        feet = feet_of_key(key)
+        if feet[0] != OFF and feet[1] != OFF:  # the arch on the ground, sliding
+            th1, rest = x[0], list(x[1:])
+            th3 = rest.pop(0) if dec else 0.0
+            both_slide = feet[0] >= SLIDE_POS and feet[1] >= SLIDE_POS
+            v_a = rest.pop(0) if both_slide else 0.0
+            th1d = rest.pop(0)
+            th3d = rest.pop(0) if dec else 0.0
+            if feet[1] == STICK:  # ṡ_B − ṡ_A = 2 l cos(θ1 − γ) θ̇1 with ṡ_B = 0
+                v_a = -2 * geo.l * np.cos(th1 - geo.slope) * th1d
+            q = np.array([0.0, 0.0, th1, 2 * geo.slope - th1, th3])
+            qd = np.array([*(v_a * geo.tangent), th1d, -th1d, th3d])
+            return settable_mode(feet), q, qd
+        th1, th2, rest = x[0], x[1], list(x[2:])
+        th3 = rest.pop(0) if dec else 0.0
+        v, th1d, th2d = rest.pop(0), rest.pop(0), rest.pop(0)
+        th3d = rest.pop(0) if dec else 0.0
+        k = "A" if feet[0] != OFF else "B"
+        q, qd = state_from_stance(geo, k, (th1, th2), (th1d, th2d), th3, th3d)
+        qd[0:2] += v * geo.tangent  # the stance foot slides at ṡ = v; foot A's velocity moves with it
+        return settable_mode(feet), q, qd
+    th3, th3d = (x[4], x[5]) if dec else (0.0, 0.0)
     if key == "SS" and stance == "B":
         angles, rates = (x[1], x[0]), (x[3], x[2])
     else:
@@ -153,7 +205,7 @@ def coordinates_to_state(geo: Geometry, key: str, x: np.ndarray, stance: str
 def _restart(loop: ClosedLoop, s: SectionState, mode: str | None = None, q=None, qd=None):
     """Puts the single-env `loop` at section state `s` (or at (mode, q, q̇) with s's clock)."""
     if mode is None:
-        mode = section_mode(s.feet)
+        mode = settable_mode(s.feet)
         q, qd = s.q, s.qd
     loop.set_state(mode, np.asarray(q)[None], np.asarray(qd)[None], s.t)
     if s.held is not None and loop.cfg["actuation"] == "decorator":
@@ -268,14 +320,10 @@ def return_map(config: dict[str, Any], policy, start: SectionState, section: Sec
         start_for_replay = SectionState(start.t, start.feet, q, qd, 0.0, start.next_decision,
                                         start.phase, start.held)
         # _restart with the perturbed state: feet from its mode.
-        start_for_replay.feet = _feet_of(mode)
+        start_for_replay.feet = feet_of_mode(mode)
     samples, _ = replay_sections(loop, start_for_replay, np.array(actions[:last_seg]),
                                  [[h[-1]] if i == last_seg else [] for i, h in enumerate(kept)])
     return samples[-1] if samples else None
-
-
-def _feet_of(mode: str) -> np.ndarray:
-    return np.array({"A": (1, 0), "B": (0, 1), "DS": (1, 1)}[mode], dtype=np.uint8)
 
 
 @dataclass
@@ -287,11 +335,9 @@ class Stability:
 
 
 def return_map_jacobian(config: dict[str, Any], policy, start: SectionState, section: Section,
-                        count: int, eps: float = 1e-6) -> tuple[Stability | None, str]:
+                        count: int, eps: float = 1e-5) -> tuple[Stability | None, str]:
     """Eigenvalues of ∂P/∂x at `start` (central differences, policy fixed)."""
     geo = geometry_of(config)
-    if section_mode(start.feet) is None:
-        return None, "a foot slides at the section: the state cannot be restarted"
     key, x0 = section_coordinates(geo, start.feet, start.q, start.qd, section.relabel)
     stance = section_mode(start.feet)
     loop = ClosedLoop(config, 1)
@@ -309,6 +355,8 @@ def return_map_jacobian(config: dict[str, Any], policy, start: SectionState, sec
             x = x0.copy()
             x[i] += sign * eps
             state = coordinates_to_state(geo, key, x, stance)
+            if not geo.has_decorator:  # an inert θ3 (m_torso = 0) the policy may still observe
+                state[1][4], state[2][4] = start.q[4], start.qd[4]
             end = return_map(config, policy, start, section, count, loop=loop, start_state=state)
             if end is None:
                 return None, f"a perturbed copy failed (coordinate {i}, eps {eps:g})"
@@ -375,33 +423,6 @@ def _multiple_fits_better(k: int, residuals: dict[int, float]) -> bool:
     r = max(residuals[k], RESIDUAL_FLOOR)
     return any(max(residuals[m], RESIDUAL_FLOOR) * MULTIPLE_FACTOR < r
                for m in residuals if m > k and m % k == 0)
-
-
-def transient_contraction(keys: list[str], coords: list[np.ndarray], period: int,
-                          lo: float = 1e-8, hi: float = 1e-2) -> float | None:
-    """Geometric-mean ratio ‖δ_{m+1}‖/‖δ_m‖ of the distances δ_m = y_m − y* of the
-    period-sampled section states y_m = x_{n−1−(M−m)·period} to the final one y*, over the
-    range where lo < ‖δ‖ < hi (linear regime, above the noise floor).
-
-    The fallback when the state cannot be restarted: the rate at which the episode itself
-    approached the orbit, i.e. the dominant Poincaré multiplier in the directions the start
-    excited. None when the approach offers fewer than two usable ratios.
-    """
-    n = len(coords)
-    idx: list[int] = []
-    for j in range(n - 1, -1, -period):  # the final run of samples in the orbit's mode
-        if keys[j] != keys[-1]:
-            break
-        idx.insert(0, j)
-    ys = [coords[j] for j in idx]
-    if len(ys) < 4:
-        return None
-    dist = np.array([np.max(np.abs(y - ys[-1])) for y in ys[:-1]])
-    ratios = [dist[m + 1] / dist[m] for m in range(len(dist) - 1)
-              if lo < dist[m] < hi and lo < dist[m + 1]]
-    if len(ratios) < 2:
-        return None
-    return float(np.exp(np.mean(np.log(ratios))))
 
 
 # --- the report ----------------------------------------------------------------------------
@@ -481,15 +502,13 @@ def sample_section(config: dict[str, Any], traj: Trajectory, section: Section, p
         return out, True
     start = SectionState(float(traj.t[0]), traj.feet[0], traj.q[0], traj.qd[0], 0.0, 0, 0.0,
                          None)
-    if section_mode(traj.feet[0]) is None:
-        raise ValueError("the episode starts with a sliding foot: cannot replay")
     hits = [[]] + [section.hits(ev) for ev in traj.events]
     return replay_sections(ClosedLoop(config, 1), start, traj.actions, hits, policy)
 
 
 def analyze_gait(config: dict[str, Any], traj: Trajectory, policy, section: Section | None = None,
                  k_max: int = 4, tol: float = 1e-3, min_speed: float = 5e-3,
-                 eps: float = 1e-6, stability: bool = True) -> GaitReport:
+                 eps: float = 1e-5, stability: bool = True) -> GaitReport:
     """Detect a cyclic gait in `traj` (a rollout of `policy`) and its stability."""
     section = section or default_section(config, traj, k_max)
     samples, exact = sample_section(config, traj, section, policy)
@@ -529,19 +548,21 @@ def analyze_gait(config: dict[str, Any], traj: Trajectory, policy, section: Sect
         nominal = samples[len(samples) - 1 - rep.period]
         stab, why = return_map_jacobian(config, policy, nominal, section, rep.period, eps)
         if stab is None:
-            rate = transient_contraction(keys, coords, rep.period)
-            if rate is None:
-                notes.append(f"stability not computed: {why}")
-            else:
-                rep.max_multiplier, rep.stable = rate, rate < 1.0
-                notes.append(f"{why}; stability from the episode's approach to the orbit "
-                             f"instead: contraction {rate:.3f} per period (the dominant "
-                             "multiplier of the excited directions, not a Jacobian)")
+            notes.append(f"stability not computed: {why}")
         else:
             rep.multipliers = stab.multipliers
             rep.max_multiplier = float(max(abs(m) for m in stab.multipliers))
             rep.stable = stab.stable
             rep.fixed_point_residual = stab.fixed_point_residual
+            # The return map carries the integrator's and event location's noise (~1e-8 per
+            # period): the same differences at 10 eps show how far the multipliers trust it.
+            check, _ = return_map_jacobian(config, policy, nominal, section, rep.period, 10 * eps)
+            if check is not None:
+                other = max(abs(m) for m in check.multipliers)
+                notes.append(f"max |λ| {rep.max_multiplier:.3f} at step {eps:g}, {other:.3f} at "
+                             f"{10 * eps:g}")
+                if (other < 1.0) != rep.stable:
+                    notes.append("stability undecided: the two steps disagree")
             dt = config["control_dt"]
             if (section.kind == "touchdown" and np.any(np.abs(traj.actions) > 0)
                     and abs(rep.stride_time / dt - round(rep.stride_time / dt)) > 1e-6):
