@@ -198,16 +198,21 @@ class WalkerRenderer:
         distance: float | None = None,
         t: float | None = None,
         footprints: Sequence[tuple[float, int]] = (),
+        camera_s: float | None = None,
     ) -> NDArray[np.uint8]:
         """The frame (height, width, 3) uint8 of the walker at q with contact codes `feet`.
 
         `start_s`: where the episode started along the slope [m] (the red post);
         `distance`, `t`: written in the status line when given; `footprints`: (s along the
         slope [m], foot 0 = A / 1 = B) where feet touched down, drawn as marks on the ground in
-        the leg's colour.
+        the leg's colour; `camera_s`: a fixed camera (on a tripod, as for the identification
+        videos) over the ground point at this distance along the slope [m] instead of the
+        ground point under the hip.
         """
         pts = self.points(np.asarray(q, dtype=np.float64))
         s_hip = float(self.tangent @ pts["hip"])
+        if camera_s is not None:
+            s_hip = float(camera_s)
         camera = s_hip * self.tangent
         c = self.canvas
         np.copyto(c.image, self._background)
