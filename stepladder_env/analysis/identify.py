@@ -457,7 +457,9 @@ def plot_fit(
         f"{n} = {v:.4g} ± {c:.2g}" + (f" (true {truth[n]:.4g})" if truth else "")
         for n, v, c in zip(fit.names, fit.x, fit.ci95)
     )
-    fig.suptitle(f"identification from markers: {est}", fontsize=10)
+    import textwrap
+
+    fig.suptitle(textwrap.fill(f"identification from markers: {est}", 170), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
