@@ -198,6 +198,18 @@ def test_search_expands_variants_sweeps_and_seeds():
     assert next(s for s in specs if s.variant == "compass").sanity
 
 
+def test_same_gait_compares_verdict_period_label_and_stride():
+    from training.time_to_gait import same_gait
+    final = {"gait": True, "period": 1, "walking": "skates", "stride": 0.30, "speed": 3.0}
+    assert same_gait(dict(final, stride=0.28), final)
+    assert not same_gait(dict(final, stride=0.26), final)  # 13 % shorter
+    assert not same_gait(dict(final, period=2), final)
+    assert not same_gait(dict(final, walking="walks"), final)
+    assert not same_gait(dict(final, gait=False), final)
+    standing = {"gait": False, "period": None, "walking": "stands", "stride": None, "speed": 0.0}
+    assert same_gait(dict(standing), standing)
+
+
 # --- the smoke test ------------------------------------------------------------------------
 
 
@@ -222,7 +234,16 @@ def test_smoke_train_save_load_evaluate_show(tmp_path):
     assert config_mod.load(run_dir / "config.toml") == cfg
 
     results = evaluate_run(run_dir)
-    assert set(results) == {"ppo", "zero", "random", "feedback"}
+    from training.evaluate import OPTIMAL_RECORD
+    assert set(results) == {"ppo", "zero", "random", "feedback"} | (
+        {"optimal"} if OPTIMAL_RECORD.exists() else set())
+    # Time to the gait: each checkpoint's wall time is recorded and its policy compared.
+    from training.time_to_gait import checkpoints, time_to_gait
+    cps = checkpoints(run_dir)
+    assert [c[0] for c in cps] == [2000] and 0 < cps[0][1] < tp.wall_s
+    ttg = time_to_gait(run_dir, cfg, results["ppo"].row(), tp.wall_s)
+    assert ttg["checkpoints"] >= 1
+    assert (ttg["gait_at_steps"], ttg["gait_at_s"]) in {(2000, cps[0][1]), (3000, tp.wall_s)}
     data = json.loads((run_dir / "evaluation.json").read_text())
     assert len(data["ppo"]["episodes"]) == 2
     assert (run_dir / "evaluation.md").read_text().startswith("| policy")

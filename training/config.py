@@ -342,8 +342,8 @@ def validate(cfg: Config) -> None:
     _check(e.tol > 0, "evaluate.tol", "must be > 0")
     _check(e.jacobian_eps > 0, "evaluate.jacobian_eps", "must be > 0")
     for b in e.baselines:
-        _check(b in ("zero", "random", "feedback", "stepper"), "evaluate.baselines",
-               f"entries are zero, random, feedback, stepper: {b!r}")
+        _check(b in ("zero", "random", "feedback", "optimal", "stepper"), "evaluate.baselines",
+               f"entries are zero, random, feedback, optimal, stepper: {b!r}")
     _check(s.parallel >= 1, "search.parallel", "must be >= 1")
     _check(s.total_timesteps > 0, "search.total_timesteps", "must be > 0")
     _check(s.budget_minutes > 0, "search.budget_minutes", "must be > 0")

@@ -199,9 +199,15 @@ def evaluate_policy(task_config: dict[str, Any], policy, ecfg,
     return ev, trajs
 
 
+#: The open-loop optimum of the hip-impulse task (`training.optimal_regime`).
+OPTIMAL_RECORD = Path(__file__).resolve().parents[1] / "docs" / "results" / "impulse_optimal.json"
+
+
 def baseline_policies(names: list[str], task_config: dict[str, Any], seed: int):
     """The named baselines that apply to the task ("feedback": hip-impulse stepladder only,
-    with its stance as the target opening; "stepper": the decorator on leg B, target action)."""
+    with its stance as the target opening; "optimal": the open-loop optimizer's cheapest
+    schedule, when docs/results/impulse_optimal.json was searched on this task; "stepper": the
+    decorator on leg B, target action)."""
     act_dim = 2 if task_config["actuation"] == "impulse" else 1
     out = []
     for n in names:
@@ -212,6 +218,11 @@ def baseline_policies(names: list[str], task_config: dict[str, Any], seed: int):
         elif n == "feedback" and act_dim == 2 and task_config["gait"] == "stepladder":
             out.append(OpeningFeedback(task_config["impulse_max"],
                                        alpha_star=task_config["stance_half_angle"]))
+        elif n == "optimal" and act_dim == 2 and task_config["gait"] == "stepladder":
+            from training.optimal_regime import load_schedule
+            schedule = load_schedule(OPTIMAL_RECORD, task_config)
+            if schedule is not None:
+                out.append(schedule)
         elif (n == "stepper" and act_dim == 1 and task_config.get("decorator_mount") == "leg_b"
               and task_config["decorator_action"] == "target"):
             out.append(DecoratorStepper(task_config["control_dt"], task_config["theta3_max"]))

@@ -174,10 +174,11 @@ class TrainedPolicy:
         return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
 
 
-def load_policy(run_dir: str | Path, cfg, task_config: dict, model_file: str = "model.zip"):
+def load_policy(run_dir: str | Path, cfg, task_config: dict, model_file: str = "model.zip",
+                stats_file: str = "vecnormalize.pkl"):
     """A run's trained policy as the evaluator runs it (with its stepper when the run trained
     a residual on it, ``env.residual = "stepper"``)."""
-    trained = TrainedPolicy.load(run_dir, model_file=model_file)
+    trained = TrainedPolicy.load(run_dir, model_file=model_file, stats_file=stats_file)
     if cfg.env.residual == "stepper":
         return StepperResidual(trained, task_config["control_dt"], task_config["theta3_max"],
                                cfg.env.residual_max)

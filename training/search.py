@@ -115,6 +115,7 @@ def run_trial(spec: RunSpec, run_dir: str, callbacks: list | None = None) -> Run
 
     from training.config import from_dict
     from training.evaluate import evaluate_run
+    from training.time_to_gait import time_to_gait
     from training.train import train
 
     t0 = time.perf_counter()
@@ -123,9 +124,11 @@ def run_trial(spec: RunSpec, run_dir: str, callbacks: list | None = None) -> Run
     try:
         out, tp = train(cfg, run_dir, quiet=True, callbacks=callbacks)
         ev = evaluate_run(out, cfg.evaluate, baselines=False)["ppo"]
+        row = {**ev.row(), **time_to_gait(out, cfg, ev.row(), tp.wall_s)}
         wall = time.perf_counter() - t0
-        (out / "trial.json").write_text(json.dumps({"wall_s": wall}))
-        return RunResult(spec, str(out), ev.row(), tp.__dict__, wall)
+        (out / "trial.json").write_text(json.dumps({"wall_s": wall, "gait_at_s": row["gait_at_s"],
+                                                    "gait_at_steps": row["gait_at_steps"]}))
+        return RunResult(spec, str(out), row, tp.__dict__, wall)
     except Exception as err:  # a failed run is reported in the table, never ends the search
         return RunResult(spec, run_dir, {}, {}, time.perf_counter() - t0,
                          error=f"{type(err).__name__}: {err}")
@@ -155,6 +158,7 @@ SEARCH_COLUMNS = [
     ("net_progress", "d − E/Mg [m]", "{:.3f}"),
     ("steps_per_s", "PPO steps/s", "{:.0f}"),
     ("env_share", "env share", "{:.0%}"),
+    ("gait_at_s", "gait at [s]", "{:.0f}"),
     ("wall_s", "wall [s]", "{:.0f}"),
 ]
 
@@ -242,6 +246,7 @@ def reevaluate(cfg: Config, out_dir: Path | None = None, log=print) -> dict[str,
     rebuilds the tables: for a changed evaluator or [evaluate] config."""
     from training.config import from_dict
     from training.evaluate import evaluate_run
+    from training.time_to_gait import time_to_gait
 
     t_start = time.perf_counter()
     out_dir = out_dir or Path(cfg.run.runs_dir) / cfg.search.name
@@ -255,9 +260,11 @@ def reevaluate(cfg: Config, out_dir: Path | None = None, log=print) -> dict[str,
         run_cfg = from_dict(spec.config)
         ev = evaluate_run(run_dir, run_cfg.evaluate, baselines=False)["ppo"]
         tp = json.loads((run_dir / "throughput.json").read_text())
-        trial = run_dir / "trial.json"
-        wall = json.loads(trial.read_text())["wall_s"] if trial.exists() else tp["wall_s"]
-        results.append(RunResult(spec, str(run_dir), ev.row(), tp, wall))
+        trial = json.loads((run_dir / "trial.json").read_text()) \
+            if (run_dir / "trial.json").exists() else {}
+        wall = trial.get("wall_s", tp["wall_s"])
+        row = {**ev.row(), **time_to_gait(run_dir, run_cfg, ev.row(), tp["wall_s"])}
+        results.append(RunResult(spec, str(run_dir), row, tp, wall))
         log(f"search: re-evaluated {spec.name}: gait {'yes' if ev.gait.found else 'no'}")
     previous = out_dir / "search.json"
     wall = json.loads(previous.read_text())["wall_s"] if previous.exists() else None

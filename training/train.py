@@ -122,6 +122,27 @@ def _metrics_callback(timer):
     return WalkingMetrics()
 
 
+def _checkpoint_clock(save_freq: int, folder: Path):
+    """Records the env steps and the wall time since learn() began at each checkpoint (the
+    CheckpointCallback's calls), in ``folder/clock.json`` (training.time_to_gait reads it)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from training.time_to_gait import CLOCK_FILE
+
+    class CheckpointClock(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.t0, self.clock = time.perf_counter(), {}
+
+        def _on_step(self) -> bool:
+            if self.n_calls % save_freq == 0:
+                self.clock[str(self.num_timesteps)] = time.perf_counter() - self.t0
+                folder.mkdir(parents=True, exist_ok=True)
+                (folder / CLOCK_FILE).write_text(json.dumps(self.clock, indent=1))
+            return True
+
+    return CheckpointClock()
+
+
 def build_ppo(cfg, venv):
     import torch
     from stable_baselines3 import PPO
@@ -173,10 +194,11 @@ def train(cfg, run_dir: str | Path | None = None, quiet: bool = False,
     model.set_logger(configure(str(run_dir), formats))
     callbacks = [_metrics_callback(timer), *(callbacks or [])]
     if cfg.run.checkpoint_freq > 0:
+        save_freq = max(cfg.run.checkpoint_freq // cfg.run.num_envs, 1)
         callbacks.append(CheckpointCallback(
-            save_freq=max(cfg.run.checkpoint_freq // cfg.run.num_envs, 1),
-            save_path=str(run_dir / "checkpoints"), name_prefix="ppo",
+            save_freq=save_freq, save_path=str(run_dir / "checkpoints"), name_prefix="ppo",
             save_vecnormalize=True))
+        callbacks.append(_checkpoint_clock(save_freq, run_dir / "checkpoints"))
     t0 = time.perf_counter()
     model.learn(cfg.run.total_timesteps, callback=CallbackList(callbacks),
                 progress_bar=cfg.run.progress_bar and not quiet)
