@@ -12,14 +12,13 @@ from stepladder_env.analysis import stepper as st
 from stepladder_env.analysis.walking import measure_walking
 from training.policies import DecoratorStepper
 
-RECORD = Path(__file__).resolve().parents[1] / "docs" / "results" / "decorator_gait.json"
+RECORD = Path(__file__).resolve().parents[1] / "docs" / "results" / "decorator_stepper.json"
 
 
 def test_the_saved_gait_replays_and_walks():
     rec = json.loads(RECORD.read_text())
     setup = st.Setup(**rec["setup"])
-    c = rec["controller"]
-    stepper = st.Stepper(tuple(c["targets"]), tuple(c["settle"]), c["lift_timeout"])
+    stepper = st.Stepper.from_dict(rec["controller"])
     assert stepper == st.DEFAULT
     row = rec["runs"][0]
     r = st.run(setup, [stepper], rec["seconds"])

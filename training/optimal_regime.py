@@ -117,14 +117,33 @@ def search(problem: Problem, restarts: int = 3, popsize: int = 24, max_generatio
 
 
 def analyze(problem: Problem, schedule, eps: float = 1e-5) -> dict[str, Any]:
-    """Period, Floquet multipliers and §9 label of the schedule's gait (the detector's report)."""
-    from training.gait import Section, analyze_gait
+    """Period, Floquet multipliers and §9 label of the schedule's gait (the detector's report).
 
+    The open loop is autonomous only over whole schedules: the period is the detector's,
+    rounded up to a multiple of K, and the return map is taken from a decision at the start
+    of a schedule."""
+    from training.gait import Section, SectionState, analyze_gait, return_map_jacobian
+
+    K = problem.decisions
     policy = PeriodicSchedule(schedule, name="optimal")
     task = {**problem.task, "reset_noise": 0.0}
     traj = rollout(task, policy, 1, problem.steps, seed=0)[0]
-    rep = analyze_gait(task, traj, policy, Section("decision", "any", relabel=False),
-                       k_max=max(4, problem.decisions), eps=eps)
+    section = Section("decision", "any", relabel=False)
+    rep = analyze_gait(task, traj, policy, section, k_max=max(4, K), stability=False)
+    if rep.found:
+        period = math.lcm(rep.period, K)
+        k = (len(traj.t) - 1 - period) // K * K
+        start = SectionState(float(traj.t[k]), traj.feet[k], traj.q[k], traj.qd[k], 0.0, k,
+                             0.0, None)
+        stab, why = return_map_jacobian(task, policy, start, section, period, eps)
+        if stab is None:
+            rep.note = "; ".join(filter(None, [rep.note, f"stability not computed: {why}"]))
+        else:
+            rep.multipliers, rep.stable = stab.multipliers, stab.stable
+            rep.max_multiplier = float(max(abs(m) for m in stab.multipliers))
+            rep.fixed_point_residual = stab.fixed_point_residual
+            rep.note = "; ".join(filter(None, [rep.note, f"return map over {period} decisions "
+                                                         f"({period // K} schedules of {K})"]))
     return rep.to_dict()
 
 
@@ -159,11 +178,22 @@ def main(argv: list[str] | None = None) -> None:
                         help="least mean speed of a gait [m/s] (the cheapest gait is the slowest "
                              "one allowed: compare at a given speed)")
     parser.add_argument("--out", default="impulse_optimal.json")
+    parser.add_argument("--analyze", metavar="RECORD",
+                        help="only analyze the schedule of this record again (rewrites it)")
     args = parser.parse_args(argv)
     cfg = config_mod.load(args.config)
     task = config_mod.validate_env(cfg)
     if task["actuation"] != "impulse":
         parser.error(f"{args.config}: the optimal regime is searched for the impulse task")
+    if args.analyze:
+        rec = json.loads(Path(args.analyze).read_text())
+        problem = Problem(task, decisions=rec["decisions"], steps=rec["steps"],
+                          transient=rec["transient"], min_speed=rec["min_speed"])
+        rec["gait"] = analyze(problem, rec["schedule"])
+        Path(args.analyze).write_text(json.dumps(rec, indent=1, default=str))
+        print(f"period {rec['gait']['period']}, max |λ| {rec['gait']['max_multiplier']}, "
+              f"{rec['gait']['note']}")
+        return
     best = None
     for K in args.decisions:
         problem = Problem(task, decisions=K, min_speed=args.min_speed)

@@ -73,13 +73,16 @@ class DecoratorStepper:
             raise ValueError(f"the stepper's targets exceed theta3_max = {self.scale} rad")
         self.phase = np.zeros(0, int)
         self.t_in = np.zeros(0)
+        self.lift = np.zeros(0)  # each row's lift-B target of its current cycle
 
     def reset(self, n: int, mask: np.ndarray | None = None) -> None:
         """Starts rows (all, or those of `mask`) at phase 0."""
         if mask is None or self.phase.shape != (n,):
             self.phase, self.t_in = np.zeros(n, int), np.zeros(n)
+            self.lift = np.full(n, float(self.stepper.targets[0]))
         else:
             self.phase[mask], self.t_in[mask] = 0, 0.0
+            self.lift[mask] = self.stepper.targets[0]
 
     def observe(self, obs: np.ndarray) -> None:
         """Advances the phases on the observation after a decision (one control period on)."""
@@ -87,14 +90,21 @@ class DecoratorStepper:
 
         self.t_in += self.dt
         n, s = len(self.phase), self.stepper
+        # Both feet sticking (contact, no slide): the frame at rest (Stepper.rest).
+        rest = None if not s.rest else ((obs[:, 10] > 0.5) & (obs[:, 11] > 0.5)
+                                        & (obs[:, 12] < 0.5) & (obs[:, 13] < 0.5))
         nxt = next_phases(self.phase, self.t_in, obs[:, 10] < 0.5, obs[:, 11] < 0.5,
-                          np.tile(s.settle, (n, 1)), np.full(n, s.lift_timeout))
+                          np.tile(s.settle, (n, 1)), np.full(n, s.lift_timeout), rest)
         self.t_in[nxt != self.phase] = 0.0
+        wrapped = (self.phase == 5) & (nxt == 0)
+        self.lift[wrapped] = s.lift_target(obs[wrapped, 0])  # the cycle feedback (gain 0: none)
         self.phase = nxt
 
     def action(self) -> np.ndarray:
         """(N, 1) actions of the current phases: θ3* / theta3_max."""
-        return (np.asarray(self.stepper.targets)[self.phase] / self.scale)[:, None]
+        targets = np.asarray(self.stepper.targets)[self.phase]
+        targets = np.where(self.phase == 0, self.lift, targets)
+        return (targets / self.scale)[:, None]
 
     def features(self) -> np.ndarray:
         """(N, 7): the phase one-hot and the time in it [s] (what a residual policy sees)."""
@@ -103,6 +113,7 @@ class DecoratorStepper:
     def __call__(self, obs: np.ndarray, step: int) -> np.ndarray:
         if step == 0 or self.phase.shape != (obs.shape[0],):
             self.reset(obs.shape[0])
+            self.lift = np.asarray(self.stepper.lift_target(obs[:, 0]), float)  # as stepper.run
         else:
             self.observe(obs)
         return self.action()

@@ -23,8 +23,8 @@ but its cycles are not all alike (their time varies by tens of per cent, and a f
 be moving when a cycle starts), so it is not a period-one gait and no return-map Floquet
 multipliers are claimed for it: `report` gives the spread instead.
 
-    python -m stepladder_env.analysis.stepper --search --out docs/results/decorator_gait.json
-    python -m stepladder_env.analysis.stepper --gait docs/results/decorator_gait.json --out g.json
+    python -m stepladder_env.analysis.stepper --search --out docs/results/decorator_stepper.json
+    python -m stepladder_env.analysis.stepper --gait docs/results/decorator_stepper.json --out g.json
 
 The simulation is the task's: the same drive, control period and contact model, so the
 controller runs unchanged on ``gymnasium.make("StepladderDecorator-v1", theta3_max=...)``
@@ -57,9 +57,31 @@ class Stepper:
     targets: tuple[float, float, float, float, float, float]
     settle: tuple[float, float]
     lift_timeout: float = 1.5
+    #: A settle phase also waits until both feet stick (the frame at rest): every cycle then
+    #: starts from a rest state, (θ1, θ3, θ̇3), and the cycle map is a map of those.
+    rest: bool = False
+    #: Cycle-to-cycle feedback (a rest-gated stepper's cycle map is, in effect, the map of the
+    #: opening θ1 at rest): each cycle's lift-B target is targets[0] + gain·(θ1 − reference),
+    #: with θ1 at the cycle's start [rad/rad, rad]. gain 0: none.
+    gain: float = 0.0
+    reference: float = 0.0
+    max_correction: float = 1.0  # |gain·(θ1 − reference)| is clipped to this [rad]
 
     def to_dict(self) -> dict[str, Any]:
-        return {"targets": list(self.targets), "settle": list(self.settle), "lift_timeout": self.lift_timeout}
+        return {"targets": list(self.targets), "settle": list(self.settle), "lift_timeout": self.lift_timeout,
+                "rest": self.rest, "gain": self.gain, "reference": self.reference,
+                "max_correction": self.max_correction}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Stepper:
+        return cls(tuple(d["targets"]), tuple(d["settle"]), d["lift_timeout"],  # type: ignore[arg-type]
+                   d.get("rest", False), d.get("gain", 0.0), d.get("reference", 0.0),
+                   d.get("max_correction", 1.0))
+
+    def lift_target(self, theta1: np.ndarray) -> np.ndarray:
+        """The lift-B target of cycles starting at openings θ1 (N,) [rad]."""
+        du = self.gain * (np.asarray(theta1, float) - self.reference)
+        return self.targets[0] + np.clip(du, -self.max_correction, self.max_correction)
 
 
 @dataclass(frozen=True)
@@ -78,16 +100,19 @@ class Setup:
 
 
 def next_phases(phase: np.ndarray, t_in: np.ndarray, off_a: np.ndarray, off_b: np.ndarray,
-                settle: np.ndarray, lift_timeout: np.ndarray) -> np.ndarray:
+                settle: np.ndarray, lift_timeout: np.ndarray, at_rest: np.ndarray | None = None
+                ) -> np.ndarray:
     """The phases after a control period (the table of the module doc), given the time spent
-    in the current ones and which feet are off the ground; `settle`: (N, 2) [s]."""
+    in the current ones and which feet are off the ground; `settle`: (N, 2) [s]. `at_rest`:
+    where given, a settle phase also waits for it (both feet sticking; `Stepper.rest`)."""
+    done = np.ones(len(phase), bool) if at_rest is None else np.asarray(at_rest, bool)
     nxt = phase.copy()
     nxt[(phase == 0) & off_b] = 1
     nxt[(phase == 1) & ~off_b] = 2
-    nxt[(phase == 2) & (t_in >= settle[:, 0] - 1e-9)] = 3
+    nxt[(phase == 2) & (t_in >= settle[:, 0] - 1e-9) & done] = 3
     nxt[(phase == 3) & off_a] = 4
     nxt[(phase == 4) & ~off_a] = 5
-    nxt[(phase == 5) & (t_in >= settle[:, 1] - 1e-9)] = 0
+    nxt[(phase == 5) & (t_in >= settle[:, 1] - 1e-9) & done] = 0
     nxt[(phase == 0) & (t_in > lift_timeout)] = 3
     nxt[(phase == 3) & (t_in > lift_timeout)] = 0
     return nxt
@@ -125,8 +150,14 @@ def run(setup: Setup, steppers: list[Stepper], seconds: float, start: dict[str, 
         q, qd = np.asarray(start["q"], float), np.asarray(start["qd"], float)
     sim.set_state(["DS"] * n, q=q, qd=qd)
     targets = np.array([s.targets for s in steppers])
+
+    def lift_targets(theta1: np.ndarray) -> np.ndarray:
+        return np.array([s.lift_target(th) for s, th in zip(steppers, theta1)])
+
+    targets[:, 0] = lift_targets(q[:, 2])
     settle = np.array([s.settle for s in steppers])
     timeout = np.array([s.lift_timeout for s in steppers])
+    gated = np.array([s.rest for s in steppers])
     phase = np.zeros(n, int)
     t_in = np.zeros(n)
     out = Run(status=["ok"] * n, t_end=np.full(n, seconds), events=[[] for _ in range(n)],
@@ -139,13 +170,16 @@ def run(setup: Setup, steppers: list[Stepper], seconds: float, start: dict[str, 
         sim.advance(setup.control_dt)
         t_in += setup.control_dt
         feet = sim.feet
-        nxt = next_phases(phase, t_in, feet[:, 0] == 0, feet[:, 1] == 0, settle, timeout)
+        rest = ~gated | ((feet[:, 0] == 1) & (feet[:, 1] == 1))
+        nxt = next_phases(phase, t_in, feet[:, 0] == 0, feet[:, 1] == 0, settle, timeout, rest)
         t_in[nxt != phase] = 0.0
         wrapped = (phase == 5) & (nxt == 0)
         phase = nxt
         status = sim.status
         evs = sim.events()
         q, qd, t = sim.q, sim.qd, sim.t
+        if wrapped.any():  # the cycle-to-cycle feedback on the lift-B target
+            targets[wrapped, 0] = lift_targets(q[:, 2])[wrapped]
         s = feet_along(q, p.l, p.slope)
         energy = sim.energy()["drive_work_abs"] if wrapped.any() else None
         for i in range(n):
@@ -208,35 +242,51 @@ def score(g: Gait, seconds: float) -> float:
 
 
 def search(setup: Setup, x0: Stepper, seconds: float = 24.0, sigma: float = 0.1, generations: int = 120,
-           popsize: int = 24, seed: int = 0) -> tuple[Stepper, Gait, dict[str, Any]]:
+           popsize: int = 24, seed: int = 0, rest: bool | None = None,
+           stances: tuple[float, ...] | None = None, gain: tuple[float, float] | None = None
+           ) -> tuple[Stepper, Gait, dict[str, Any]]:
     """CMA-ES (``cma``) from `x0` over the six targets (±1.5 rad) and two settle times
-    (0–1 s); one Simulator per generation."""
+    (0–1 s); one Simulator per generation. `rest`: search rest-gated controllers. `stances`:
+    score each candidate from every one of these standing openings, by its worst run (a
+    controller that walks from all of them). `gain`: also search the cycle feedback's gain in
+    this range (reference: `x0.reference`)."""
     import cma
 
-    lo = np.array([-1.5] * 6 + [0.0, 0.0])
-    hi = np.array([1.5] * 6 + [1.0, 1.0])
+    lo = np.array([-1.5] * 6 + [0.0, 0.0] + ([gain[0]] if gain else []))
+    hi = np.array([1.5] * 6 + [1.0, 1.0] + ([gain[1]] if gain else []))
+    starts = stances or (setup.stance,)
+    p = setup.walker()
 
     def stepper(u: np.ndarray) -> Stepper:
         x = lo + u * (hi - lo)
-        return Stepper(tuple(float(v) for v in x[:6]), (float(x[6]), float(x[7])))  # type: ignore[arg-type]
+        return Stepper(tuple(float(v) for v in x[:6]), (float(x[6]), float(x[7])),  # type: ignore[arg-type]
+                       x0.lift_timeout, x0.rest if rest is None else rest,
+                       float(x[8]) if gain else x0.gain, x0.reference, x0.max_correction)
 
-    start = (np.r_[x0.targets, x0.settle] - lo) / (hi - lo)
-    es = cma.CMAEvolutionStrategy(np.clip(start, 0, 1), sigma, {
+    x_start = np.r_[x0.targets, x0.settle, [x0.gain] if gain else []]
+    es = cma.CMAEvolutionStrategy(np.clip((x_start - lo) / (hi - lo), 0, 1), sigma, {
         "bounds": [0, 1], "popsize": popsize, "seed": seed + 1, "verbose": -9, "maxiter": generations,
         "tolflatfitness": 20})
     best: tuple[float, Stepper, Gait] | None = None
     evals, t0 = 0, time.perf_counter()
+    m = len(starts)
+    q = np.zeros((m, 5))
+    q[:, 2], q[:, 3] = np.array(starts) + p.slope, -np.array(starts) + p.slope
     while not es.stop():
         U = np.array(es.ask())
         cands = [stepper(u) for u in U]
-        r = run(setup, cands, seconds)
-        gaits = [measure(r, i) for i in range(len(cands))]
-        scores = [score(g, seconds) for g in gaits]
-        evals += len(cands)
+        n = len(cands)
+        r = run(setup, [c for c in cands for _ in range(m)], seconds,
+                start={"q": np.tile(q, (n, 1)), "qd": np.zeros((n * m, 5))})
+        gaits = [measure(r, i) for i in range(n * m)]
+        runs = [[score(gaits[i * m + j], seconds) for j in range(m)] for i in range(n)]
+        scores = [min(sc) for sc in runs]
+        evals += n
         es.tell(list(U), [-s for s in scores])
         i = int(np.argmax(scores))
         if best is None or scores[i] > best[0]:
-            best = (scores[i], cands[i], gaits[i])
+            worst = int(np.argmin(runs[i]))
+            best = (scores[i], cands[i], gaits[i * m + worst])
     assert best is not None
     wall = time.perf_counter() - t0
     return best[1], best[2], {"evaluations": evals, "seconds": wall, "evaluations_per_second": evals / wall}
@@ -276,6 +326,10 @@ def report(setup: Setup, stepper: Stepper, seconds: float = 80.0, settle_cycles:
 
 
 DEFAULT = Stepper(targets=(0.39527, 0.3364, 0.23913, 0.13945, 0.03544, 0.17091), settle=(0.99788, 0.67353))
+#: A rest-gated controller (CMA-ES from DEFAULT with ``rest=True``, seed 2): every cycle starts
+#: at rest, its cycle map has a period-one fixed point (stepladder_env.analysis.periodic_gait).
+PERIODIC = Stepper(targets=(0.09666, 0.48419, 0.58185, 0.14339, 0.14076, 0.19777), settle=(0.77486, 0.63683),
+                   rest=True)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -283,7 +337,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--gait", help="a gait record (JSON) to replay; default: the built-in controller")
     parser.add_argument("--search", action="store_true", help="refine the controller by CMA-ES first")
     parser.add_argument("--seconds", type=float, default=80.0)
-    parser.add_argument("--out", default="decorator_gait.json")
+    parser.add_argument("--out", default="decorator_stepper.json")
     args = parser.parse_args(argv)
     out = Path(args.out)
     if not out.parent.is_dir():
@@ -292,8 +346,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.gait:
         rec = json.loads(Path(args.gait).read_text())
         setup = Setup(**rec["setup"])
-        c = rec["controller"]
-        stepper = Stepper(tuple(c["targets"]), tuple(c["settle"]), c["lift_timeout"])
+        stepper = Stepper.from_dict(rec["controller"])
     if args.search:
         stepper, _, stats = search(setup, stepper)
         print(f"search: {stats['evaluations']} runs, {stats['evaluations_per_second']:.1f} runs/s")
