@@ -8,14 +8,18 @@
 //! their registered defaults (control_dt = 0.05 s, dopri5 defaults) for num_envs in
 //! {1, 16, 256, 1024, 4096} and 1 or 2 threads. The harness passes short `--warm-up-time` and
 //! `--measurement-time` on the command line; flat sampling keeps the 4096-env cases (tens of
-//! ms per iteration) within that budget instead of criterion's linear ramp.
+//! ms per iteration) within that budget instead of criterion's linear ramp. The
+//! `random_actions_1024` group puts the stepladder tasks (both decorator mounts) next to the
+//! compass task under random actions (issue 18).
 
 mod rk4_floor;
 
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode, Throughput};
 use stepladder_env::batch::TaskBatch;
 use stepladder_env::hybrid::integrator::Method;
+use stepladder_env::model::dynamics::DecoratorMount;
 use stepladder_env::model::params::Params;
+use stepladder_env::model::walker::ModelOptions;
 use stepladder_env::task::{Actuation, StepOut, TaskConfig, OBS_DIM};
 
 const N: usize = 1024;
@@ -134,6 +138,61 @@ fn bench_throughput(c: &mut Criterion) {
     group.finish();
 }
 
+/// Issue 18's operating point: the registered tasks at their defaults (control_dt 0.05 s),
+/// 1024 envs, uniform random actions over the whole action box and the resets they cause
+/// (failed envs reset in place), the stepladder tasks next to the compass one:
+/// `cargo bench --bench batch -- random_actions_1024`. The side-by-side ratios through
+/// make_vec are `python -m benchmarks.ratios` (section 5 of `benchmarks.run`).
+fn bench_random_actions(c: &mut Criterion) {
+    let decorator = TaskConfig {
+        params: Params::stepladder(),
+        actuation: Actuation::Decorator,
+        ..TaskConfig::default()
+    };
+    let tasks = [
+        ("compass", TaskConfig::goswami_compass()),
+        ("impulse", TaskConfig::default()),
+        ("decorator_hip", decorator),
+        (
+            "decorator_leg_b",
+            TaskConfig {
+                model: ModelOptions {
+                    mount: DecoratorMount::LegB,
+                    ..ModelOptions::default()
+                },
+                ..decorator
+            },
+        ),
+    ];
+    let mut group = c.benchmark_group("random_actions_1024");
+    group.sampling_mode(SamplingMode::Flat);
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(N as u64));
+    for threads in [1usize, 2] {
+        for (label, cfg) in tasks {
+            let mut b = TaskBatch::new(cfg, N, 0, Some(threads)).expect("registered config");
+            let mut actions = vec![0.0; N * cfg.act_dim()];
+            let mut obs = vec![0.0f32; N * OBS_DIM];
+            let mut out = vec![StepOut::default(); N];
+            let mut lcg: u64 = 0x9E37_79B9_7F4A_7C15;
+            b.reset(None, None, &mut obs);
+            group.bench_function(format!("{label}/threads{threads}"), |bench| {
+                bench.iter(|| {
+                    for a in actions.iter_mut() {
+                        lcg = lcg
+                            .wrapping_mul(6_364_136_223_846_793_005)
+                            .wrapping_add(1_442_695_040_888_963_407);
+                        *a = 2.0 * ((lcg >> 11) as f64 / (1u64 << 53) as f64) - 1.0;
+                    }
+                    b.step(&actions, &mut obs, &mut out);
+                    b.reset_terminated(&out, &mut obs);
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
 /// Hand-written RK4 over the same single-support equations, no events, no bookkeeping.
 fn bench_rk4_floor(c: &mut Criterion) {
     let floor = rk4_floor::Rk4Floor::goswami();
@@ -182,6 +241,6 @@ fn bench_sin_cos(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3)).warm_up_time(std::time::Duration::from_secs(1));
-    targets = bench_task, bench_rk4_floor, bench_sin_cos, bench_throughput
+    targets = bench_task, bench_rk4_floor, bench_sin_cos, bench_throughput, bench_random_actions
 }
 criterion_main!(benches);

@@ -1,7 +1,10 @@
 //! Steps the benchmark's compass task (1024 envs, control_dt 0.02 s, 1 thread) a fixed number
 //! of times: a stable workload for `perf stat` / `perf record` while tuning the hot loop.
 //! `cargo run --release --example profile_step -- [steps] [task] [threads] [rtol] [envs]`,
-//! task: compass | impulse | decorator | decorator_legb | training; envs default 1024.
+//! task: compass | impulse | decorator | decorator_legb | training, or one of the registered
+//! ids' configs under uniform random actions over the whole action box (issue 18's operating
+//! point, resets included): compass_random | impulse_random | decorator_legb_random;
+//! envs default 1024.
 use stepladder_env::batch::TaskBatch;
 use stepladder_env::hybrid::integrator::Method;
 use stepladder_env::model::dynamics::DecoratorMount;
@@ -16,8 +19,20 @@ fn main() {
     let task = args.get(2).map_or("compass", |s| s.as_str());
     let threads: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
     let rtol: f64 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1e-8);
+    let legb = TaskConfig {
+        params: Params::stepladder(),
+        actuation: Actuation::Decorator,
+        model: ModelOptions {
+            mount: DecoratorMount::LegB,
+            ..ModelOptions::default()
+        },
+        ..TaskConfig::default()
+    };
     let (cfg, amplitude) = match task {
         "impulse" => (TaskConfig::default(), 0.1),
+        "compass_random" => (TaskConfig::goswami_compass(), 1.0),
+        "impulse_random" => (TaskConfig::default(), 1.0),
+        "decorator_legb_random" => (legb, 1.0),
         // The default training config's env options (`training/configs/default.toml`, copied)
         // under uniform random actions in ±0.6 (PPO's first policy has std e^-0.5 ≈ 0.6).
         "training" => (
@@ -39,18 +54,7 @@ fn main() {
             0.1,
         ),
         // The decorator task with its drive reacting on leg B (StepladderDecorator-v1).
-        "decorator_legb" => (
-            TaskConfig {
-                params: Params::stepladder(),
-                actuation: Actuation::Decorator,
-                model: ModelOptions {
-                    mount: DecoratorMount::LegB,
-                    ..ModelOptions::default()
-                },
-                ..TaskConfig::default()
-            },
-            0.1,
-        ),
+        "decorator_legb" => (legb, 0.1),
         _ => (
             TaskConfig {
                 control_dt: 0.02,

@@ -12,6 +12,14 @@ SB3 semantics: same-step autoreset; an env that ended has ``infos[i]["terminal_o
 ``infos[i]["TimeLimit.truncated"]`` (True when it ended by the step limit, not by a failure);
 ``seed(s)`` makes the next ``reset()`` seed env i with s + i; ``reset()`` returns the
 observations only (its infos are in ``reset_infos``). Rewards are float32, as SB3 stores them.
+
+Info modes (``info_mode=``): ``"full"`` (default) gives every env its info dict each step
+(:data:`INFO_KEYS`, ``failure``, ``mode``). ``"lean"`` (opt-in) builds dicts only for the envs
+that ended in the step (the same entries, with ``terminal_observation`` and
+``TimeLimit.truncated``), and an empty dict for the others: what SB3 itself reads (its
+``VecMonitor``, ``VecNormalize`` and the rollout collection touch ``infos[i]`` of ended envs
+only). In both modes the step's whole info is in :attr:`StepladderVecEnv.step_info`, one
+(N,) array per entry, as the Rust batch returned it.
 """
 
 from __future__ import annotations
@@ -59,6 +67,9 @@ INFO_KEYS: tuple[str, ...] = (
     "t",
     "n_events",
 )
+
+#: The ``info_mode`` values (see the module docstring).
+INFO_MODES: tuple[str, ...] = ("full", "lean")
 
 #: info["failure"] per failure code: "" for none (code 0), else its name.
 _FAILURE_LABELS: dict[int, str] = {0: "", **_core.FAILURE_NAMES}
@@ -150,6 +161,8 @@ class StepladderVecEnv(VecEnv):
         max_episode_steps: overrides the id's registered step limit (None: keep it).
         render_mode: None or "rgb_array" (``render()`` tiles the N frames).
         num_threads: Rust worker threads (results do not depend on it).
+        info_mode: "full" (every env's info dict each step) or "lean" (dicts for the envs
+            that ended only; see the module docstring).
         **options: the task options of the single environment (see its docstring).
     """
 
@@ -162,8 +175,14 @@ class StepladderVecEnv(VecEnv):
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
         num_threads: int | None = None,
+        info_mode: str = "full",
         **options: Any,
     ) -> None:
+        if info_mode not in INFO_MODES:
+            raise ValueError(f"`info_mode` must be one of {list(INFO_MODES)}, got {info_mode!r}")
+        self.info_mode = info_mode
+        #: The last step's info, one (N,) array per entry (the Rust batch's, both modes).
+        self.step_info: dict[str, NDArray[Any]] = {}
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
             raise TypeError(f"`num_envs` must be an int, got {type(num_envs).__name__}")
         if num_envs < 1:
@@ -229,12 +248,21 @@ class StepladderVecEnv(VecEnv):
             truncated = (self._elapsed >= self.max_episode_steps) & ~terminated
         dones = terminated | truncated
 
-        # One dict per env (SB3's contract), built row-wise: zip over the columns' lists.
+        self.step_info = info
         keys = [key for key in INFO_KEYS if key in info] + ["failure", "mode"]
-        columns = [info[key].tolist() for key in keys[:-2]]
-        columns.append([_FAILURE_LABELS[f] for f in info["failure"].tolist()])
-        columns.append([_core.SUPPORT_NAMES[s] for s in info["support"].tolist()])
-        infos: list[dict[str, Any]] = [dict(zip(keys, row)) for row in zip(*columns)]
+        if self.info_mode == "lean":
+            infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+            for k in np.flatnonzero(dones).tolist():
+                row = [info[key][k].item() for key in keys[:-2]]
+                row += [_FAILURE_LABELS[int(info["failure"][k])],
+                        _core.SUPPORT_NAMES[int(info["support"][k])]]
+                infos[k] = dict(zip(keys, row))
+        else:
+            # One dict per env (SB3's contract), built row-wise: zip over the columns' lists.
+            columns = [info[key].tolist() for key in keys[:-2]]
+            columns.append([_FAILURE_LABELS[f] for f in info["failure"].tolist()])
+            columns.append([_core.SUPPORT_NAMES[s] for s in info["support"].tolist()])
+            infos = [dict(zip(keys, row)) for row in zip(*columns)]
         if dones.any():
             for k in np.flatnonzero(dones).tolist():
                 infos[k]["terminal_observation"] = obs[k].copy()

@@ -75,6 +75,60 @@ def test_terminal_observation_and_time_limit_flag():
     assert "terminal_observation" not in infos[1]
 
 
+@pytest.mark.parametrize("env_id", ["StepladderImpulse-v0", "StepladderDecorator-v1"])
+def test_lean_info_mode_keeps_what_sb3_reads(env_id):
+    """info_mode="lean": the same rollout as the full mode; ended envs get the full mode's dict
+    (terminal observation and TimeLimit.truncated included), the others an empty one; the
+    step's info arrays are in step_info in both modes. The default stays full."""
+    assert StepladderVecEnv(env_id, num_envs=1).info_mode == "full"
+    full = StepladderVecEnv(env_id, num_envs=4, seed=3, max_episode_steps=5)
+    lean = StepladderVecEnv(env_id, num_envs=4, seed=3, max_episode_steps=5, info_mode="lean")
+    np.testing.assert_array_equal(full.reset(), lean.reset())
+    rng = np.random.default_rng(1)
+    ended = 0
+    for _ in range(12):
+        action = rng.uniform(-1, 1, (4, *full.action_space.shape)).astype(np.float32)
+        obs_f, rew_f, done_f, infos_f = full.step(action)
+        obs_l, rew_l, done_l, infos_l = lean.step(action)
+        np.testing.assert_array_equal(obs_f, obs_l)
+        np.testing.assert_array_equal(rew_f, rew_l)
+        np.testing.assert_array_equal(done_f, done_l)
+        for i, (info_f, info_l) in enumerate(zip(infos_f, infos_l, strict=True)):
+            if done_l[i]:
+                assert info_l.keys() == info_f.keys()
+                for key, value in info_f.items():
+                    np.testing.assert_array_equal(info_l[key], value, err_msg=key)
+                    assert type(info_l[key]) is type(value), key
+            else:
+                assert info_l == {}
+        for key, column in lean.step_info.items():
+            np.testing.assert_array_equal(column, full.step_info[key], err_msg=key)
+        np.testing.assert_array_equal(lean.step_info["distance"], [f["distance"] for f in infos_f])
+        ended += int(done_l.sum())
+    assert ended >= 4
+
+
+def test_lean_info_mode_under_vec_monitor():
+    """VecMonitor's episode records (with the training's info keywords) are the same in both
+    modes."""
+    records = []
+    for mode in ("full", "lean"):
+        venv = VecMonitor(StepladderVecEnv("StepladderImpulse-v0", num_envs=3, seed=5, max_episode_steps=4,
+                                           info_mode=mode),
+                          info_keywords=("distance", "cost_of_transport", "failure"))
+        venv.reset()
+        rng = np.random.default_rng(2)
+        episodes = []
+        for _ in range(10):
+            _, _, dones, infos = venv.step(rng.uniform(-1, 1, (3, 2)).astype(np.float32))
+            for i in np.flatnonzero(dones):
+                ep = infos[i]["episode"]
+                episodes.append((i, ep["r"], ep["l"], ep["distance"], ep["cost_of_transport"], ep["failure"]))
+        records.append(episodes)
+    assert records[0]
+    np.testing.assert_equal(records[0], records[1])
+
+
 def test_seed_gives_env_i_seed_plus_i():
     venv = StepladderVecEnv("StepladderImpulse-v0", num_envs=3)
     assert venv.seed(40) == [40, 41, 42]
@@ -119,6 +173,7 @@ def test_attribute_api():
         ({"seed": -1}, ValueError, "seed"),
         ({"control_dt": 0.0}, ValueError, "control_dt"),
         ({"render_mode": "human"}, ValueError, "render_mode"),
+        ({"info_mode": "none"}, ValueError, "info_mode"),
     ],
 )
 def test_bad_arguments_name_the_argument(kwargs, error, name):

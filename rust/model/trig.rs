@@ -82,6 +82,45 @@ fn general_reduced_sin_cos(x: f64) -> (f64, f64) {
     )
 }
 
+/// [`sin_cos`] of L angles at once, lane by lane the same operations as
+/// [`general_reduced_sin_cos`] (so the same bits: the short and quarter-turn paths of
+/// [`reduced_sin_cos`] are that path's bits too, tests `short_path_is_the_reduced_path` and
+/// `quarter_turn_path_is_the_reduced_path`), without a branch per angle, so the stages
+/// vectorize. The quadrant comes from the low bits of k + 1.5 · 2^52 (the integer k sits in
+/// the mantissa's low bits, two's complement mod 4). Every |x| ≤ 1e5 and finite (the caller
+/// checks); `None` otherwise.
+#[inline(always)]
+fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> Option<([f64; L], [f64; L])> {
+    if !x.iter().all(|v| v.abs() <= 1e5) {
+        return None; // NaN, or a reduction the one-round scheme does not cover
+    }
+    let mut y0 = [0.0; L];
+    let mut y1 = [0.0; L];
+    let mut quadrant = [0u64; L];
+    for i in 0..L {
+        let shifted = x[i] * INV_PIO2 + TO_INT;
+        let k = shifted - TO_INT;
+        let r = x[i] - k * PIO2_1;
+        let w = k * PIO2_1T;
+        y0[i] = r - w;
+        y1[i] = (r - y0[i]) - w;
+        quadrant[i] = shifted.to_bits();
+    }
+    let mut s = [0.0; L];
+    let mut c = [0.0; L];
+    for i in 0..L {
+        let (ks, kc) = (kernel_sin(y0[i], y1[i]), kernel_cos(y0[i], y1[i]));
+        let n = quadrant[i];
+        // odd n swaps sin and cos; n = 2, 3 negate sin, n = 1, 2 negate cos (as the scalar path)
+        let swap = (n & 1).wrapping_neg();
+        let (sb, cb) = (ks.to_bits(), kc.to_bits());
+        let (sv, cv) = ((sb & !swap) | (cb & swap), (cb & !swap) | (sb & swap));
+        s[i] = f64::from_bits(sv ^ ((n & 2) << 62));
+        c[i] = f64::from_bits(cv ^ ((n.wrapping_add(1) & 2) << 62));
+    }
+    Some((s, c))
+}
+
 /// sin(x + y) for |x| ≤ π/4, |y| ≪ ulp(x) (fdlibm `__kernel_sin`).
 #[allow(clippy::excessive_precision)]
 #[inline(always)]
@@ -124,9 +163,27 @@ pub struct Angles {
 }
 
 impl Angles {
-    /// From θ1, θ2, θ3. A zero θ3 (no decorator) costs nothing.
+    /// From θ1, θ2, θ3. A zero θ3 (no decorator) costs nothing. The legs' pairs are computed
+    /// side by side ([`sin_cos_lanes`], two lanes), the same bits as two [`sin_cos`] calls
+    /// (test `lanes_are_the_scalar_path`). Instructions per env-step (cachegrind,
+    /// `profile_step`, 256 envs, random actions over the whole box): compass 18.8 k → 18.0 k,
+    /// impulse 33.1 k → 31.9 k, decorator on leg B 97.8 k → 94.9 k, the default training env
+    /// 122.4 k → 115.0 k. θ3 in a third and a (padding) fourth lane too measured worse (the
+    /// decorator task 97.8 k → 98.2 k), so θ3 keeps the scalar path.
     #[inline]
     pub fn new(th1: f64, th2: f64, th3: f64) -> Self {
+        let Some((s, c)) = sin_cos_lanes([th1, th2]) else {
+            return Self::new_scalar(th1, th2, th3);
+        };
+        let (s3, c3) = if th3 == 0.0 { (0.0, 1.0) } else { sin_cos(th3) };
+        Self {
+            s: [s[0], s[1], s3],
+            c: [c[0], c[1], c3],
+        }
+    }
+
+    /// [`Angles::new`] one angle at a time (the lanes' reference, and NaN / huge angles).
+    pub fn new_scalar(th1: f64, th2: f64, th3: f64) -> Self {
         let (s1, c1) = sin_cos(th1);
         let (s2, c2) = sin_cos(th2);
         let (s3, c3) = if th3 == 0.0 { (0.0, 1.0) } else { sin_cos(th3) };
@@ -271,6 +328,46 @@ mod tests {
             }
         }
         assert!(shortcut > 20_000, "{shortcut}");
+    }
+
+    /// The lanes give the scalar path's bits: over a grid through every quadrant, the
+    /// octant bounds and their neighbouring ulps, signed zeros, and the fallbacks (NaN,
+    /// ±inf, beyond 1e5). Fails on any one-bit difference.
+    #[test]
+    fn lanes_are_the_scalar_path() {
+        let mut xs: Vec<f64> = (-4000..=4000).map(|i| f64::from(i) * 1e-3 * 2.3).collect();
+        for k in -8..=8 {
+            let b = f64::from(k) * FRAC_PI_4;
+            let mut v = b;
+            for _ in 0..4 {
+                xs.push(v);
+                v = v.next_up();
+            }
+            let mut v = b;
+            for _ in 0..4 {
+                xs.push(v);
+                v = v.next_down();
+            }
+        }
+        xs.extend([
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-300,
+            1e5,
+            -1e5,
+            1.00001e5,
+            f64::NAN,
+            f64::INFINITY,
+        ]);
+        let bits = |a: &Angles| (a.s.map(f64::to_bits), a.c.map(f64::to_bits));
+        for (i, &x) in xs.iter().enumerate() {
+            let y = xs[(i * 7 + 3) % xs.len()];
+            for th3 in [0.0, -0.0, y, 0.3] {
+                let (fast, slow) = (Angles::new(x, y, th3), Angles::new_scalar(x, y, th3));
+                assert_eq!(bits(&fast), bits(&slow), "θ = ({x:e}, {y:e}, {th3:e})");
+            }
+        }
     }
 
     #[test]
