@@ -3,7 +3,9 @@
     python -m benchmarks.run [--quick] [--skip-rust] [--out DIR]
 
 Sections: 1 throughput (Rust batch alone via criterion, the Python paths, the peers),
-2 work-precision of the integrator settings, 3 scaling and memory, 4 PPO training speed.
+2 work-precision of the integrator settings, 3 scaling and memory, 4 PPO training speed and
+the env's share of it (with PPO's own ceiling), 5 the stepladder tasks' cost as a multiple of
+the compass task's (side by side, random actions), 6 the optimizers' evaluations per second.
 The tables are printed as markdown and saved with the machine description and date.
 """
 
@@ -15,7 +17,7 @@ import math
 import time
 from pathlib import Path
 
-from benchmarks import throughput, training, work_precision
+from benchmarks import optimizers, ratios, throughput, training, work_precision
 from benchmarks._timing import machine_description
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -176,7 +178,9 @@ def training_table(runs: list[dict]) -> str:
             "default.toml`: PPO hyperparameters, VecNormalize, threads), built as "
             "`training.train` builds it; first row its env (the target: env share ≤ 0.05), "
             "second row the same with the env on 2 threads (a lone run: learner and env "
-            "alternate), third row the config on CompassGait-v0\n\n"
+            "alternate), third row the config on CompassGait-v0; then the first two with the "
+            "SB3 VecEnv's opt-in lean info mode, and PPO's own ceiling (the same learner on a "
+            "VecEnv that costs nothing)\n\n"
             + _table(["env", "options", "num_envs", "env-steps", "wall [s]", "env-steps/s",
                       "env time [s]", "env share of wall", "torch / env threads"], body))
 
@@ -305,8 +309,15 @@ def main(argv: list[str] | None = None) -> None:
     # PPO iterations of the default config (16 envs × 128 steps, 10 epochs each).
     iters = 2 if args.quick else 8
     train = [training.measure(iters), training.measure(iters, env_threads=2),
-             training.measure(iters, "CompassGait-v0")]
+             training.measure(iters, "CompassGait-v0"),
+             training.measure(iters, info_mode="lean"),
+             training.measure(iters, env_threads=2, info_mode="lean"),
+             training.measure_ceiling(iters)]
     lap("PPO training")
+    ratio_rows = ratios.measure(rounds=3 if args.quick else 9)
+    lap("stepladder/compass ratios")
+    opt_rows = [optimizers.measure(generations=1 if args.quick else 3)]
+    lap("optimizers")
 
     ref = next(r for r in rows if r["path"] == "scipy_reference")
     core1 = next((r for r in rows if r["path"] == "core" and r["task"] == "compass_impulse"
@@ -332,7 +343,10 @@ def main(argv: list[str] | None = None) -> None:
     sections.append("## 3. Scaling and memory\n\n" + scaling_table(rows, num_envs) + "\n\n"
                     + memory_table(rows))
     sections.append("## 4. Training\n\n" + training_table(train))
-    rows += wp_rows + train
+    sections.append("## 5. The stepladder tasks vs the compass task\n\n"
+                    + ratios.table(ratio_rows, _fmt))
+    sections.append("## 6. Optimizers\n\n" + optimizers.table(opt_rows, _fmt))
+    rows += wp_rows + train + ratio_rows + opt_rows
     write_csv(rows, args.out / "results.csv")
     plots = plot(rows, wp_rows, args.out, num_envs)
     notes.append(f"total time {time.perf_counter() - t_start:.0f} s")
