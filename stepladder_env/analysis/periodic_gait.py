@@ -130,30 +130,11 @@ def orbit_motion(setup: Setup, stepper: Stepper, x: np.ndarray, period: float
     """One cycle from rest state x: (times [s] from the cycle start, θ3 at every control
     instant and the cycle's end, the drive's target during each control period)."""
     q, qd = rest_state(setup, x)
-    p = setup.walker()
-    sim = Simulator(p, num_envs=1, decorator_mount=setup.mount, max_events=200)
-    sim.set_state(["DS"], q=q, qd=qd)
     steps = round(period / setup.control_dt)
-    ts, th, commands = [0.0], [float(q[0, 4])], []
-    phase, t_in = np.zeros(1, int), np.zeros(1)
-    from stepladder_env.analysis.stepper import next_phases
-
-    targets = np.array(stepper.targets, float)
-    targets[0] = float(stepper.lift_target(x[0]))
-    for _ in range(steps):
-        commands.append(float(targets[phase][0]))
-        sim.set_decorator_target(targets[phase], omega=setup.drive_omega)
-        sim.advance(setup.control_dt)
-        t_in += setup.control_dt
-        feet = sim.feet
-        rest = (feet[:, 0] == 1) & (feet[:, 1] == 1)
-        nxt = next_phases(phase, t_in, feet[:, 0] == 0, feet[:, 1] == 0,
-                          np.array([stepper.settle]), np.array([stepper.lift_timeout]), rest)
-        t_in[nxt != phase] = 0.0
-        phase = nxt
-        ts.append(float(sim.t[0]))
-        th.append(float(sim.q[0, 4]))
-    return np.array(ts), np.array(th), np.array(commands)
+    r = run(setup, [stepper], steps * setup.control_dt, start={"q": q, "qd": qd})
+    assert r.commands is not None and r.theta3 is not None
+    t = setup.control_dt * np.arange(steps + 1)
+    return t, np.r_[q[0, 4], r.theta3[:, 0]], r.commands[:, 0]
 
 
 def fourier_fit(t: np.ndarray, y: np.ndarray, period: float, harmonics: int = 8

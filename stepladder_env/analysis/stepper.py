@@ -131,6 +131,9 @@ class Run:
     cycle_q: list[list[np.ndarray]]
     cycle_qd: list[list[np.ndarray]]
     cycle_energy: list[list[float]]  # the drive's energy so far, ∫|Q3 (θ̇3 − θ̇k)| dt + |impacts'| [J]
+    # (steps, N): the drive's target during each control period and θ3 at its end
+    commands: np.ndarray | None = None
+    theta3: np.ndarray | None = None
 
 
 def run(setup: Setup, steppers: list[Stepper], seconds: float, start: dict[str, np.ndarray] | None = None
@@ -165,9 +168,12 @@ def run(setup: Setup, steppers: list[Stepper], seconds: float, start: dict[str, 
               cycle_q=[[q[i].copy()] for i in range(n)], cycle_qd=[[qd[i].copy()] for i in range(n)],
               cycle_energy=[[0.0] for _ in range(n)])
     rows = np.arange(n)
+    commands, theta3 = [], []
     for _ in range(round(seconds / setup.control_dt)):
-        sim.set_decorator_target(targets[rows, phase], omega=setup.drive_omega)
+        commands.append(targets[rows, phase])
+        sim.set_decorator_target(commands[-1], omega=setup.drive_omega)
         sim.advance(setup.control_dt)
+        theta3.append(sim.q[:, 4])
         t_in += setup.control_dt
         feet = sim.feet
         rest = ~gated | ((feet[:, 0] == 1) & (feet[:, 1] == 1))
@@ -196,6 +202,7 @@ def run(setup: Setup, steppers: list[Stepper], seconds: float, start: dict[str, 
                 out.cycle_energy[i].append(float(energy[i]))
         if not any(st == "ok" for st in out.status):
             break
+    out.commands, out.theta3 = np.array(commands), np.array(theta3)
     return out
 
 
