@@ -34,7 +34,8 @@ def table(rows: list[dict[str, Any]], fmt) -> str:
              fmt(r["simulated_s_per_evaluation"]), str(r["evaluations"]), fmt(r["wall_s"]),
              fmt(r["evaluations_per_s"])] for r in rows]
     header = ["search", "optimizer", "population (one batched call)", "generations",
-              "simulated s per evaluation (at most: failures end early)", "evaluations", "wall [s]", "evaluations/s"]
+              "simulated s per evaluation (at most: failures end early)", "evaluations", "wall [s]",
+              "evaluations/s"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(b) + " |" for b in body]
     return "Optimizers on the batch (CMA-ES of the `cma` package)\n\n" + "\n".join(lines)
