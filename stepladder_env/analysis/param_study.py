@@ -55,9 +55,8 @@ Per point (one CSV row):
   is ``legs_crossed`` in truth (a strict xfail in ``tests/test_analysis.py`` until the core
   is fixed).
 
-The optimizer (:func:`optimize`) looks for the energy-optimal open-loop regime: a
-diagonal-covariance evolution strategy ((μ, λ) selection, cross-entropy update of the
-per-coordinate spread) over chosen motion parameters; each generation is one batch per cycle
+The optimizer (:func:`optimize`) looks for the energy-optimal open-loop regime: CMA-ES (the
+``cma`` package) over chosen motion parameters; each generation is one batch per cycle
 length.
 
 CLI: ``python -m stepladder_env.analysis.param_study --help``.
@@ -616,44 +615,45 @@ def optimize(
 ) -> OptimumResult:
     """Minimises the cost of transport over the motion parameters in `bounds`.
 
-    A diagonal evolution strategy: each generation samples `popsize` points from
-    N(mean, diag σ²) clipped to the bounds, simulates them with :func:`evaluate` (one batch
-    per cycle length: with omega free, one per candidate), keeps the best quarter
-    (points that do not advance rank by a penalty 1e3 − hip progress, so the search first
-    finds progress, then cheap progress; skating counts, see the ``label`` column) and moves
-    mean and σ to their mean and spread.
+    CMA-ES (the ``cma`` package) in the unit cube of the bounds, from the cube's centre or
+    `x0` (step 1/4, or 1/8 from `x0`); each generation of `popsize` candidates is one call of
+    :func:`evaluate` (one batch per cycle length: with omega free, one per candidate). Points
+    that do not advance rank by a penalty 1e3 − hip progress, so the search first finds
+    progress, then cheap progress (skating counts, see the ``label`` column). `history`: the
+    best score after each generation.
     """
-    rng = np.random.default_rng(seed)
+    import cma
+
     names = list(bounds)
     lo = np.array([bounds[k][0] for k in names])
     hi = np.array([bounds[k][1] for k in names])
-    mean = (lo + hi) / 2 if x0 is None else np.array([x0[k] for k in names], dtype=float)
-    sigma = (hi - lo) / (4 if x0 is None else 8)
-    mu = max(2, popsize // 4)
-    best: tuple[float, np.ndarray, float, bool] = (np.inf, mean.copy(), np.nan, False)
-    history = []
+    start = np.full(len(names), 0.5) if x0 is None else \
+        np.clip((np.array([x0[k] for k in names], dtype=float) - lo) / (hi - lo), 0, 1)
+    es = cma.CMAEvolutionStrategy(start, 0.25 if x0 is None else 0.125, {
+        "bounds": [0, 1], "popsize": popsize, "seed": seed + 1, "verbose": -9,
+        "maxiter": generations})
+    best: tuple[float, np.ndarray, float, bool] = (np.inf, lo + start * (hi - lo), np.nan, False)
+    history, evaluations = [], 0
     fixed = fixed or {}
-    for _ in range(generations):
-        x = np.clip(mean + sigma * rng.standard_normal((popsize, len(names))), lo, hi)
-        x[0] = np.clip(best[1], lo, hi)  # elitism: the best so far is re-evaluated
+    while not es.stop():
+        u = np.array(es.ask())
+        x = lo + u * (hi - lo)
         pts = {k: x[:, j] for j, k in enumerate(names)}
-        pts.update({k: np.full(popsize, v) for k, v in fixed.items()})
+        pts.update({k: np.full(len(x), v) for k, v in fixed.items()})
         r = evaluate(cfg, pts)
+        evaluations += len(x)
         score = np.where(r["advances"], r["cost_of_transport"], 1e3 - np.nan_to_num(r["distance"]))
-        order = np.argsort(score)
-        if score[order[0]] < best[0]:
-            k = order[0]
+        es.tell(list(u), [float(v) for v in score])
+        k = int(np.argmin(score))
+        if score[k] < best[0]:
             best = (float(score[k]), x[k].copy(), float(r["speed"][k]), bool(r["advances"][k]))
         history.append(best[0])
-        elite = x[order[:mu]]
-        mean = elite.mean(axis=0)
-        sigma = np.maximum(0.7 * sigma + 0.3 * elite.std(axis=0), 1e-3 * (hi - lo))
     return OptimumResult(
         {k: float(v) for k, v in zip(names, best[1])},
         best[0],
         best[2],
         history,
-        generations * popsize,
+        evaluations,
         best[3],
     )
 
