@@ -11,10 +11,11 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 
 use crate::batch::{SimBatch, TaskBatch as RustTaskBatch};
 use crate::hybrid::integrator::Method;
-use crate::model::contact::Contact;
+use crate::model::contact::{foot_velocity, Contact};
 use crate::model::decorator::{Decorator, FourierMotion, MAX_HARMONICS};
 use crate::model::dynamics::DecoratorMount;
 use crate::model::params::{Params as RustParams, FIELDS, PRESETS};
+use crate::model::trig::Angles;
 use crate::model::walker::{
     ContactModel, Event, EventKind, Failure, FrictionPolicy, Gait, Mode, ModelOptions,
 };
@@ -23,6 +24,9 @@ use crate::snapshot::SNAPSHOT_WORDS;
 use crate::task::{
     support_code, Actuation, Decision, DecoratorAction, Init, StepOut, TaskConfig, OBS_NAMES,
 };
+
+/// A declared slide may move against its direction by at most this [m/s] (a foot at rest).
+const SLIDE_DIRECTION_TOL: f64 = 1e-8;
 
 fn value_error(msg: impl Into<String>) -> PyErr {
     PyValueError::new_err(msg.into())
@@ -617,11 +621,29 @@ impl PySimulator {
         if !t.is_finite() {
             return Err(value_error("`t` must be finite"));
         }
-        for (i, s) in self.batch.sims.iter_mut().enumerate() {
+        // Set on copies first: a sliding foot must move the way its state says (after the
+        // projection onto the contact constraints), else nothing is changed.
+        let mut trials = self.batch.sims.clone();
+        for (i, s) in trials.iter_mut().enumerate() {
             let qi = Vector5::from_row_slice(&q[5 * i..5 * i + 5]);
             let qdi = Vector5::from_row_slice(&qd[5 * i..5 * i + 5]);
             s.set_state(feet[i], &qi, &qdi, t);
+            let ang = Angles::of(&s.q());
+            for (k, name) in ["A", "B"].iter().enumerate() {
+                if let Contact::Slide(dir) = feet[i][k] {
+                    let w = &s.walker;
+                    let vt = foot_velocity(&w.params, &w.ground, &ang, &s.qd(), k)[0];
+                    if vt * f64::from(dir) < -SLIDE_DIRECTION_TOL {
+                        return Err(value_error(format!(
+                            "env {i}: foot {name} is declared sliding {} but moves at {vt:.3e} m/s \
+                             along the slope: give its slip direction (slide+ / slide-)",
+                            if dir > 0 { "forward (slide+)" } else { "backward (slide-)" }
+                        )));
+                    }
+                }
+            }
         }
+        self.batch.sims = trials;
         Ok(())
     }
 

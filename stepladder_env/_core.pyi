@@ -138,7 +138,9 @@ class Simulator:
         """Sets the hybrid state: support mode per env ("A", "B", "DS" — the feet on the ground
         stick — or per foot "<A>,<B>" with each of "off", "stick", "slide+", "slide-", e.g.
         "slide+,stick": a sliding foot with the sign of its tangential velocity), extended q and
-        q̇ (N, 5) at time t. At least one foot must be on the ground."""
+        q̇ (N, 5) at time t. At least one foot must be on the ground; q̇ is projected onto the
+        contacts, after which a sliding foot must move its declared way (else ValueError, and
+        no env is changed)."""
     def set_decorator_fourier(
         self, offset: ArrayLike, amp: ArrayLike, omega: ArrayLike, phase: ArrayLike, ramp: float = 0.0
     ) -> None:

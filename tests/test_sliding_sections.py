@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from stepladder_env import Simulator
 from stepladder_env._core import TaskBatch
 from training import config as config_mod
 from training.closed_loop import ClosedLoop, feet_of_mode, geometry_of, rollout, settable_mode
@@ -70,6 +71,22 @@ def test_sliding_state_round_trips_through_set_state(feet, decorator):
     for k, v in enumerate((loop.qd[0, 0:2], vb)):
         if feet[k]:
             assert abs(v @ geo.normal) < 1e-12
+
+
+def test_set_state_rejects_a_slide_against_its_velocity_and_changes_nothing():
+    """A foot declared "slide+" that moves backwards is not a consistent state (friction
+    would push it on): a ValueError naming env and foot, and no env is changed."""
+    from stepladder_env import Params
+    sim = Simulator(Params.preset("stepladder"), num_envs=2)
+    before = sim.q.copy()
+    q = np.array([[0, 0, 0.4, -0.4, 0]] * 2, float)
+    good = np.array([0.1, 0, 0.04, -0.04, 0])  # A forward, B forward faster (the arch opens)
+    bad = np.array([-0.1, 0, 0.04, -0.04, 0])  # both feet backwards (B at −0.012 m/s)
+    with pytest.raises(ValueError, match="env 1: foot [AB] is declared sliding forward"):
+        sim.set_state(["slide+,slide+", "slide+,slide+"], q, np.stack([good, bad]))
+    np.testing.assert_array_equal(sim.q, before)
+    sim.set_state(["slide+,slide+", "slide-,slide-"], q, np.stack([good, bad]))
+    assert sim.feet.tolist() == [[2, 2], [3, 3]]
 
 
 @pytest.fixture(scope="module")
