@@ -82,7 +82,7 @@ def test_set_state_rejects_a_slide_against_its_velocity_and_changes_nothing():
     q = np.array([[0, 0, 0.4, -0.4, 0]] * 2, float)
     good = np.array([0.1, 0, 0.04, -0.04, 0])  # A forward, B forward faster (the arch opens)
     bad = np.array([-0.1, 0, 0.04, -0.04, 0])  # both feet backwards (B at −0.012 m/s)
-    with pytest.raises(ValueError, match="env 1: foot [AB] is declared sliding forward"):
+    with pytest.raises(ValueError, match=r"env 1: foot [AB] is declared sliding forward"):
         sim.set_state(["slide+,slide+", "slide+,slide+"], q, np.stack([good, bad]))
     np.testing.assert_array_equal(sim.q, before)
     sim.set_state(["slide+,slide+", "slide-,slide-"], q, np.stack([good, bad]))
