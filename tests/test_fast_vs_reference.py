@@ -346,8 +346,8 @@ def test_hip_impulse_with_each_mount_matches_the_reference_brute_force(mount):
     support at rest or on A with B swinging: the contact set, impulses, q̇⁺, drive impulse and
     work, the work of P and the post-impulse contact state are the reference's brute-force
     answer (``choose_impact`` over the feet on the ground). With a leg mount the plastic map
-    often has several consistent outcomes (``test_reference``): there the fast path's outcome
-    is one of them (that it is not reported as ``painleve`` is the xfail below)."""
+    often has several consistent outcomes (``test_reference``): the fast path reports those
+    as ``painleve`` too."""
     rng = np.random.default_rng({"hip": 41, "leg_a": 42, "leg_b": 43}[mount])
     checked, sets, ambiguous = 0, set(), 0
     for i in range(24):
@@ -369,14 +369,9 @@ def test_hip_impulse_with_each_mount_matches_the_reference_brute_force(mount):
         fast.apply_hip_impulse(P[None])
         candidates = ("A", "B") if mode == "DS" else ("A",)
         slow = ref.choose_impact(p, q0, qd0, candidates, P=tuple(P), mount=mount)
-        if slow["kind"] == "painleve" and slow["reason"].startswith("ambiguous") and mount != "hip":
-            (event,) = fast.events()[0]
-            size = max(sum(s != "off" for s in c) for c in slow["all_consistent"])
-            outcomes = [ref.impact_map(p, q0, qd0, c, tuple(P), mount) for c in slow["all_consistent"]
-                        if sum(s != "off" for s in c) == size]
-            assert any(np.allclose(event["impulse"], Lam, rtol=1e-8, atol=1e-9)
-                       and np.allclose(fast.qd[0][:4], qd_plus[:4], rtol=1e-8, atol=1e-9)
-                       for qd_plus, Lam, _ in outcomes)
+        if slow["kind"] == "painleve" and slow["reason"].startswith("ambiguous"):
+            # MODEL.md §3: several distinct outcomes of the largest S are a failure, not a guess.
+            assert fast.status[0] == "painleve"
             ambiguous += 1
             continue
         if slow["kind"] != "ok":
@@ -407,12 +402,6 @@ def test_hip_impulse_with_each_mount_matches_the_reference_brute_force(mount):
     assert (ambiguous > 0) == (mount != "hip")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "MODEL.md §3: an ambiguous impulsive case is a 'painleve' failure, never a guess. "
-    "rust/model/walker.rs Walker::impulsive_event takes the first consistent (S, stick/slide) "
-    "choice of its try order ('sets loop: chosen = Some(..); break 'sets) and never checks for a "
-    "second distinct consistent outcome of the same size; with the hip mount none was ever found, "
-    "with a leg mount (MODEL.md §8) they are common"))
 @pytest.mark.parametrize("mount", ["leg_a", "leg_b"])
 def test_an_ambiguous_hip_impulse_with_a_leg_mount_is_a_painleve_failure(mount):
     """The stepladder preset standing at rest (α = 0.4, decorator still), P = (0, −3) N s: with
@@ -454,7 +443,9 @@ def test_energy_ledger_closes_over_a_mounted_decorator_run(mount):
     kinds, residuals = [], []
     for step in range(40):
         if step == 10:
-            sim.apply_hip_impulse(np.array([[1.0, -0.5]]))
+            # (1, −0.5) N s is ambiguous with the leg-B mount (two consistent outcomes: a
+            # Painlevé failure, MODEL.md §3); (1, −1) is not.
+            sim.apply_hip_impulse(np.array([[1.0, -1.0 if mount == "leg_b" else -0.5]]))
             kinds += [e["type"] for e in sim.events()[0]]
         sim.advance(0.05)
         kinds += [e["type"] for e in sim.events()[0]]

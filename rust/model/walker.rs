@@ -772,9 +772,18 @@ impl Walker {
         let impulses = impulse_system(p, gr, &ang, &qd_m, hip_impulse, candidate, self.opts.mount);
         let mut slip_only: Option<[Contact; 2]> = None;
         let mut chosen: Option<([Contact; 2], ContactSolution)> = None;
+        let mut chosen_size = 0;
+        // MODEL.md §3: the outcome of the largest consistent S must be unique. Every choice of
+        // that size is tried; a second consistent one with another q̇⁺ (the reference's
+        // tolerance, 1e-9 abs + rel) makes the case ambiguous: a Painlevé failure, not a guess.
+        let mut ambiguous = false;
         'sets: for set in order {
             if (set[0] && !candidate[0]) || (set[1] && !candidate[1]) {
                 continue;
+            }
+            let size = usize::from(set[0]) + usize::from(set[1]);
+            if chosen.is_some() && size < chosen_size {
+                break;
             }
             let opts_k = |k: usize| if set[k] { stays } else { &[Contact::Off][..] };
             for &c0 in opts_k(0) {
@@ -806,8 +815,23 @@ impl Walker {
                         }
                     });
                     if ok && friction_ok {
-                        chosen = Some((cand, sol));
-                        break 'sets;
+                        match &chosen {
+                            None => {
+                                chosen = Some((cand, sol));
+                                chosen_size = size;
+                            }
+                            Some((_, first)) => {
+                                let differs = (0..4).any(|i| {
+                                    let (a, b) = (qd_m[i] + first.qdd_f[i], qd_p[i]);
+                                    (a - b).abs() > 1e-9 + 1e-9 * b.abs()
+                                });
+                                if differs {
+                                    ambiguous = true;
+                                    break 'sets;
+                                }
+                            }
+                        }
+                        continue;
                     }
                     if ok && slip_only.is_none() {
                         slip_only = Some(cand);
@@ -825,6 +849,9 @@ impl Walker {
             ke_minus,
         )
         .at(self, x);
+        if ambiguous {
+            return Err(Box::new((Failure::Painleve, fail_event)));
+        }
         let mut violation = false;
         let (mut feet, mut sol) = match (chosen, slip_only, self.opts.contact) {
             (Some(c), _, _) => c,
