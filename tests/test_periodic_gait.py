@@ -12,12 +12,14 @@ import pytest
 from stepladder_env.analysis import periodic_gait as pg
 from stepladder_env.analysis.stepper import PERIODIC, Setup, Stepper
 
-RECORD = Path(__file__).resolve().parents[1] / "docs" / "results" / "decorator_gait.json"
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
+#: Flat ground (the built-in PERIODIC controller) and 0.03 rad uphill (its own controller).
+RECORDS = ("decorator_gait.json", "decorator_gait_uphill.json")
 
 
-@pytest.fixture(scope="module")
-def rec():
-    return json.loads(RECORD.read_text())
+@pytest.fixture(scope="module", params=RECORDS)
+def rec(request):
+    return json.loads((RESULTS / request.param).read_text())
 
 
 @pytest.fixture(scope="module")
@@ -33,13 +35,18 @@ def test_the_record_names_everything_a_replay_needs(rec):
     assert rec["params"] == Setup(**rec["setup"]).walker().to_dict()
     assert len(rec["motion"]["targets"]) * rec["motion"]["control_dt"] == pytest.approx(rec["period"])
     assert rec["start"]["mode"] == "DS" and rec["start"]["t0"] == 0.0
-    assert Stepper.from_dict(rec["closed_loop"]["controller"]) == PERIODIC
+    if rec["params"]["slope"] == 0.0:
+        assert Stepper.from_dict(rec["closed_loop"]["controller"]) == PERIODIC
+    stepper = json.loads((RESULTS / "decorator_stepper_uphill.json").read_text())
+    if rec["params"]["slope"] != 0.0:
+        assert rec["params"]["slope"] == -0.03 and rec["setup"] == stepper["setup"]
+        assert Stepper.from_dict(rec["closed_loop"]["controller"]) == Stepper.from_dict(stepper["controller"])
 
 
 def test_twenty_open_loop_cycles_walk_with_the_recorded_advances(rec, loop):
     """The replay from the recorded start: each cycle advances both feet as recorded (the orbit
-    is unstable, |λ| 1.35, so the start's 1e-16 grows to ~1e-13 over 20 cycles, far below the
-    tolerance), every step in the air (MODEL.md §9)."""
+    is unstable, |λ| 1.35 flat and 1.22 uphill, so the start's 1e-16 grows to ~1e-13 over 20
+    cycles, far below the tolerance), every step in the air (MODEL.md §9)."""
     x = np.array(rec["open_loop"]["x"])
     q, qd = np.array(rec["start"]["q"]), np.array(rec["start"]["qd"])
     np.testing.assert_array_equal(pg.rest_state(loop.setup, x[None]), (q[None], qd[None]))
@@ -47,7 +54,7 @@ def test_twenty_open_loop_cycles_walk_with_the_recorded_advances(rec, loop):
     assert r["status"] == "ok"
     adv = np.array(r["advance_per_cycle"])
     np.testing.assert_allclose(adv, np.tile(rec["expected_advance_per_cycle"], (20, 1)), atol=1e-6)
-    assert np.all(adv > 0.1)  # 116 mm per cycle, each foot
+    assert np.all(adv > 0.05)  # 116 mm per cycle flat, 58 mm uphill, each foot
     w = r["walking"]
     assert w["label"] == "walks" and min(w["air_share"]) >= 0.9
 
@@ -60,8 +67,8 @@ def test_the_start_is_the_fixed_point_of_the_stroboscopic_map(rec, loop):
 
 
 def test_the_leading_multiplier_is_the_growth_of_a_perturbation(rec, loop):
-    """|λ1| = 1.35: a 1e-8 change of the opening grows by λ1³ in three periods (to 2 %); the
-    other two multipliers are ~0 (the rest kills the decorator's rate)."""
+    """|λ1| > 1 (1.35 flat, 1.22 uphill): a 1e-8 change of the opening grows by λ1³ in three
+    periods (to 2 %); the other two multipliers are ~0 (the rest kills the decorator's rate)."""
     lam = np.array(rec["open_loop"]["multipliers"])
     assert abs(lam[0, 0]) > 1 and np.all(np.hypot(lam[1:, 0], lam[1:, 1]) < 1e-6)
     x = np.array(rec["open_loop"]["x"])
@@ -74,7 +81,7 @@ def test_the_leading_multiplier_is_the_growth_of_a_perturbation(rec, loop):
 def test_the_cycle_feedback_makes_the_closed_loop_stable(rec):
     """The stabilized controller (gain on the lift-B target placing the opening's multiplier
     at 0): a 1e-6 rad change of the opening dies within three cycles; without the feedback it
-    grows by 1.35 per cycle. (The sampled controller switches phases at control instants, so
+    grows by |λ1| per cycle. (The sampled controller switches phases at control instants, so
     the cycle map is only piecewise smooth: at 1e-5 rad the cycle already ends one control
     period earlier, 2.50 instead of 2.52 s, and the state jumps by 2e-3 rad.)"""
     setup = Setup(**rec["setup"])
@@ -87,7 +94,8 @@ def test_the_cycle_feedback_makes_the_closed_loop_stable(rec):
             pts, period, _, status = pg.cycle_map(setup, stepper, pts)
             assert status == ["ok", "ok"] and period[0] == period[1]
         d = abs(pts[1, 0] - pts[0, 0])
-        assert (d > 2e-6) if grows else (d < 1e-9)
+        lam = rec["closed_loop"]["max_multiplier"]
+        assert (d > 0.9e-6 * lam**3) if grows else (d < 1e-9)
 
 
 def test_eight_harmonics_of_the_orbit_do_not_lift_the_feet(rec):
