@@ -621,9 +621,17 @@ impl PySimulator {
         if !t.is_finite() {
             return Err(value_error("`t` must be finite"));
         }
-        // Set on copies first: a sliding foot must move the way its state says (after the
-        // projection onto the contact constraints), else nothing is changed.
-        let mut trials = self.batch.sims.clone();
+        // A sliding foot must move the way its state says (after the projection onto the
+        // contact constraints), else nothing is changed: with one declared, set copies first.
+        let sliding = feet
+            .iter()
+            .flatten()
+            .any(|c| matches!(c, Contact::Slide(_)));
+        let mut trials = if sliding {
+            self.batch.sims.clone()
+        } else {
+            std::mem::take(&mut self.batch.sims)
+        };
         for (i, s) in trials.iter_mut().enumerate() {
             let qi = Vector5::from_row_slice(&q[5 * i..5 * i + 5]);
             let qdi = Vector5::from_row_slice(&qd[5 * i..5 * i + 5]);

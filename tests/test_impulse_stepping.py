@@ -18,9 +18,7 @@ def _impulse_cycles(P, alpha, tau, cycles, slope=0.0, mu=0.7):
     """Event-triggered hip impulses from the standing ladder, per cycle: P0, τ later P1, until
     a touchdown; P2, τ later P3, until a touchdown (P: (N, 8) [N s]). Returns the §9 measures."""
     n = len(P)
-    p = Params.preset("stepladder").replace(m_torso=0.0, l_torso=0.0, i_torso=0.0, m_hip=0.5,
-                                            m_leg=3.0, i_leg=0.36, a=0.6, b=0.6, mu=mu,
-                                            slope=slope)
+    p = Params(**TaskBatch.default_config()["params"]).replace(mu=mu, slope=slope)  # the impulse task's
     sim = Simulator([p] * n, num_envs=n, max_events=10_000)
     q = np.zeros((n, 5))
     q[:, 2], q[:, 3] = alpha + slope, -alpha + slope

@@ -147,7 +147,7 @@ def section_coordinates(geo: Geometry, feet, q, qd, relabel: bool) -> tuple[str,
 def foot_speeds(geo: Geometry, q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
     """(ṡ_A, ṡ_B): the feet's velocities along the slope [m/s]."""
     v_a = qd[0:2]
-    v_b = v_a + geo.l * (unit_derivative(q[2]) * qd[2] - unit_derivative(q[3]) * qd[3])
+    v_b = geo.hip_velocity(q[None], qd[None])[0] - geo.l * unit_derivative(q[3]) * qd[3]
     t = geo.tangent
     return float(v_a @ t), float(v_b @ t)
 

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from training.closed_loop import rollout
+from training.closed_loop import geometry_of, rollout
 from training.policies import PeriodicSchedule
 
 #: The task keys an optimal schedule belongs to (the evaluator replays it only on these).
@@ -66,8 +66,7 @@ class Problem:
 
     def score(self, traj) -> tuple[float, dict[str, float]]:
         """(score to maximize, its parts) of one rollout."""
-        p = self.task["params"]
-        m_total = 2 * p["m_leg"] + p["m_hip"] + p["m_torso"]
+        geo = geometry_of(self.task)
         steps, w0, dt = len(traj.actions), self.transient, self.task["control_dt"]
         if traj.failed or steps < self.steps:
             return -10.0 + steps / self.steps, {"status": traj.status, "steps": steps}
@@ -77,7 +76,7 @@ class Problem:
         parts = {"status": "ok", "steps": steps, "distance": d, "energy": e, "speed": speed}
         if speed < self.min_speed:
             return -5.0 + speed / self.min_speed, parts
-        cot = e / (m_total * p["g"] * d)
+        cot = e / (geo.total_mass * geo.g * d)
         per = traj.progress[w0:w0 + (steps - w0) // self.decisions * self.decisions]
         per = per.reshape(-1, self.decisions).sum(1)
         spread = float(per.std() / max(abs(per.mean()), 1e-12))

@@ -107,21 +107,22 @@ def fixed_point(setup: Setup, stepper: Stepper, x0: np.ndarray, tol: float = 1e-
             "max_multiplier": float(np.max(np.abs(mult))), "jacobian": jac.tolist()}
 
 
-def stabilize(setup: Setup, stepper: Stepper, x: np.ndarray, multiplier: float = 0.0,
+def stabilize(setup: Setup, stepper: Stepper, closed: dict[str, Any], multiplier: float = 0.0,
               h: float = 1e-5) -> dict[str, Any]:
     """The cycle feedback that places the opening's multiplier at `multiplier`: with
-    a = ∂θ1'/∂θ1 and b = ∂θ1'/∂u of the lift-B target u at the fixed point x, the gain is
-    (multiplier − a) / b; returns the controller and its fixed point (`fixed_point`)."""
+    a = ∂θ1'/∂θ1 (from `fixed_point`'s Jacobian, `closed`) and b = ∂θ1'/∂u of the lift-B
+    target u at its fixed point, the gain is (multiplier − a) / b; returns the controller and
+    its own fixed point (`fixed_point`)."""
     from dataclasses import replace
 
+    x = np.asarray(closed["x"], float)
     q, qd = rest_state(setup, np.tile(x, (2, 1)))
     pair = [replace(stepper, targets=(stepper.targets[0] + d, *stepper.targets[1:])) for d in (h, -h)]
     r = run(setup, pair, 8.0, start={"q": q, "qd": qd})
     b = (r.cycle_q[0][1][2] - r.cycle_q[1][1][2]) / (2 * h)
-    _, jac = _jacobian(lambda pts: cycle_map(setup, stepper, pts)[0], np.asarray(x, float))
-    a = jac[0, 0]
+    a = closed["jacobian"][0][0]
     controlled = replace(stepper, gain=float((multiplier - a) / b), reference=float(x[0]))
-    fp = fixed_point(setup, controlled, np.asarray(x, float))
+    fp = fixed_point(setup, controlled, x)
     return {**fp, "controller": controlled.to_dict(), "a": float(a), "b": float(b)}
 
 
@@ -283,7 +284,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"closed loop: x* = {np.round(closed['x'], 6).tolist()}, T = {closed['period']:.4f} s, "
           f"advance {np.round(closed['advance'], 4).tolist()} m, max |λ| "
           f"{closed['max_multiplier']:.4f}, Newton {[f'{r:.1e}' for r in closed['newton']]}")
-    stabilized = stabilize(setup, stepper, np.array(closed["x"]))
+    stabilized = stabilize(setup, stepper, closed)
     print(f"with the cycle feedback (gain {stabilized['controller']['gain']:.4f} on the lift-B "
           f"target): max |λ| {stabilized['max_multiplier']:.2e}")
     T = closed["period"]
