@@ -6,6 +6,7 @@ Importing the package registers the environments:
 - ``StepladderImpulse-v0``: the 4-DOF stepladder, a hip impulse each control step;
 - ``StepladderDecorator-v0``: the 5-DOF stepladder, the decorator motion each step;
 - ``StepladderDecorator-v1``: the same with the decorator's drive reacting on leg B (MODEL.md §8);
+- ``StepladderStepper-v0``: `-v1` deciding once per cycle of a six-phase stepping controller;
 - ``CompassGait-v0``: the passive compass gait on a slope, with hip impulses.
 
 ``gymnasium.make(id, **options)`` gives one environment, ``gymnasium.make_vec(id, num_envs=N)``
@@ -40,6 +41,7 @@ __all__ = [
     "OBS_NAMES",
     "PARAM_FIELDS",
     "PRESETS",
+    "STEPPER_ID",
     "SUPPORT_NAMES",
     "Params",
     "Simulator",
@@ -53,7 +55,11 @@ _REGISTRY = {
     "StepladderDecorator-v1": ("StepladderDecoratorLegBEnv", "StepladderDecoratorLegBVectorEnv", 400),
     "CompassGait-v0": ("CompassGaitEnv", "CompassGaitVectorEnv", 400),
 }
-ENV_IDS = tuple(_REGISTRY)
+#: Ids without a native vector env (``gymnasium.make_vec`` runs copies of the single env):
+#: a step of `StepladderStepper-v0` is a whole cycle, of a length that differs between envs.
+_SINGLE_ONLY = {"StepladderStepper-v0": ("stepladder_env.stepper_env:StepladderStepperEnv", 20)}
+ENV_IDS = tuple(_REGISTRY)  # the ids with a native vector env and SB3 VecEnv
+STEPPER_ID = "StepladderStepper-v0"
 
 for _id, (_single, _vector, _steps) in _REGISTRY.items():
     if _id not in _gym.registry:
@@ -63,3 +69,6 @@ for _id, (_single, _vector, _steps) in _REGISTRY.items():
             vector_entry_point=f"stepladder_env.vector:{_vector}",
             max_episode_steps=_steps,
         )
+for _id, (_entry, _steps) in _SINGLE_ONLY.items():
+    if _id not in _gym.registry:
+        _gym.register(id=_id, entry_point=_entry, max_episode_steps=_steps)

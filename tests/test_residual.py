@@ -23,7 +23,7 @@ def test_a_zero_residual_is_the_stepper():
     for k in range(400):  # past an episode end (150 decisions): both restart the stepper
         obs_p, r_p, d_p, info_p = plain.step(stepper(obs_p, k).astype(np.float32))
         if d_p.any():
-            stepper.reset(2, d_p)
+            stepper.reset(obs_p, d_p)
             saw_done = True
             assert info_p[0]["terminal_observation"].shape == (14,)
         obs_w, r_w, d_w, info_w = wrapped.step(np.zeros((2, 1), np.float32))

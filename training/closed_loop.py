@@ -365,6 +365,9 @@ class Trajectory:
     progress: np.ndarray
     energy_step: np.ndarray
     status: str = "ok"
+    #: (K,) whether decision k began a cycle of the policy (policies with a ``cycle_start``
+    #: flag, e.g. the stepper's), else None
+    cycle_start: np.ndarray | None = None
 
     @property
     def steps(self) -> int:
@@ -413,11 +416,13 @@ def rollout(task_config: dict[str, Any], policy, n_episodes: int, n_steps: int, 
     loop.reset(seed, compass_start)
     n = n_episodes
     t, q, qd, feet = [loop.t], [loop.q], [loop.qd], [loop.feet]
-    actions, events, progress, energy = [], [], [], []
+    actions, events, progress, energy, starts = [], [], [], [], []
     alive = np.ones(n, dtype=bool)
     last = np.full(n, n_steps, dtype=np.int64)  # steps taken per env
     for k in range(n_steps):
         a = np.asarray(policy(loop.observe(), k), dtype=np.float64).reshape(n, -1)
+        if hasattr(policy, "cycle_start"):
+            starts.append(np.array(policy.cycle_start, bool))
         res = loop.step(a)
         actions.append(a)
         events.append(res.events)
@@ -447,5 +452,6 @@ def rollout(task_config: dict[str, Any], policy, n_episodes: int, n_steps: int, 
             progress=np.array([x[i] for x in progress[:m]]),
             energy_step=np.array([x[i] for x in energy[:m]]),
             status=status[i],
+            cycle_start=np.array([x[i] for x in starts[:m]], bool) if starts else None,
         ))
     return out

@@ -107,7 +107,7 @@ class EvaluateConfig:
     episodes: int = 4
     steps: int = 400  # decisions per episode (may exceed max_episode_steps)
     seed: int = 12_345  # starting states of the evaluation episodes
-    section: str = "auto"  # auto | touchdown | decision
+    section: str = "auto"  # auto | touchdown | decision | cycle
     section_foot: str = "any"  # touchdown section: A | B | any
     period_max: int = 4
     tol: float = 1e-3  # period residual ‖x_{j+k} − x_j‖∞ [rad, rad/s, m/s]
@@ -335,15 +335,14 @@ def validate(cfg: Config) -> None:
     _check(p.activation in ("tanh", "relu"), "ppo.activation", "must be 'tanh' or 'relu'")
     _check(e.episodes >= 1, "evaluate.episodes", "must be >= 1")
     _check(e.steps >= 1, "evaluate.steps", "must be >= 1")
-    _check(e.section in ("auto", "touchdown", "decision"), "evaluate.section",
-           "must be 'auto', 'touchdown' or 'decision'")
+    _check(e.section in ("auto", "touchdown", "decision", "cycle"), "evaluate.section",
+           "must be 'auto', 'touchdown', 'decision' or 'cycle'")
     _check(e.section_foot in ("A", "B", "any"), "evaluate.section_foot", "must be A, B or any")
     _check(1 <= e.period_max <= 8, "evaluate.period_max", "must be in [1, 8]")
     _check(e.tol > 0, "evaluate.tol", "must be > 0")
     _check(e.jacobian_eps > 0, "evaluate.jacobian_eps", "must be > 0")
     for b in e.baselines:
-        _check(b in ("zero", "random", "feedback", "optimal", "stepper"), "evaluate.baselines",
-               f"entries are zero, random, feedback, optimal, stepper: {b!r}")
+        _check(b in BASELINES, "evaluate.baselines", f"entries are {', '.join(BASELINES)}: {b!r}")
     _check(s.parallel >= 1, "search.parallel", "must be >= 1")
     _check(s.total_timesteps > 0, "search.total_timesteps", "must be > 0")
     _check(s.budget_minutes > 0, "search.budget_minutes", "must be > 0")
@@ -369,6 +368,10 @@ def validate(cfg: Config) -> None:
             _check(isinstance(vals, list) and len(vals) >= 1, f"search.variant[{i}].sweep.{k}",
                    "must be a non-empty list")
     _check(len(set(names)) == len(names), "search.variant", "names must be unique")
+
+
+#: The evaluator's baselines (training.evaluate.baseline_policies).
+BASELINES = ("zero", "random", "feedback", "optimal", "stepper", "periodic")
 
 
 def validate_env(cfg: Config) -> dict[str, Any]:

@@ -207,7 +207,8 @@ def baseline_policies(names: list[str], task_config: dict[str, Any], seed: int):
     """The named baselines that apply to the task ("feedback": hip-impulse stepladder only,
     with its stance as the target opening; "optimal": the open-loop optimizer's cheapest
     schedule, when docs/results/impulse_optimal.json was searched on this task; "stepper": the
-    decorator on leg B, target action)."""
+    contact-switched decorator controller, "periodic": the rest-gated one of the open-loop
+    periodic gait, both for the decorator on leg B, target action)."""
     act_dim = 2 if task_config["actuation"] == "impulse" else 1
     out = []
     for n in names:
@@ -223,9 +224,13 @@ def baseline_policies(names: list[str], task_config: dict[str, Any], seed: int):
             schedule = load_schedule(OPTIMAL_RECORD, task_config)
             if schedule is not None:
                 out.append(schedule)
-        elif (n == "stepper" and act_dim == 1 and task_config.get("decorator_mount") == "leg_b"
+        elif (n in ("stepper", "periodic") and act_dim == 1
+              and task_config.get("decorator_mount") == "leg_b"
               and task_config["decorator_action"] == "target"):
-            out.append(DecoratorStepper(task_config["control_dt"], task_config["theta3_max"]))
+            from stepladder_env.analysis.stepper import PERIODIC
+
+            out.append(DecoratorStepper(task_config["control_dt"], task_config["theta3_max"],
+                                        PERIODIC if n == "periodic" else None, name=n))
     return out
 
 

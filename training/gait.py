@@ -9,6 +9,10 @@ x_{j+k} = x_j for some period k ≤ 4. Two sections:
 - ``decision``: at every decision instant of the controller (the stroboscopic map of the
   fixed-rate closed loop). A gait that slides instead of stepping (the hip-impulse stepladder,
   MODEL.md §7) has no touchdowns; this section still sees it.
+- ``cycle``: at the decision instants where a cycle controller (the decorator stepper,
+  `training.policies.DecoratorStepper`, and policies on it) begins a cycle, as its
+  ``cycle_start`` flag records. A controller restarted there starts its cycle afresh, so
+  the return map is the cycle map, one crossing per cycle of the ladder.
 
 The exact post-touchdown state is not on the control grid; it is obtained by replaying the
 episode's actions open-loop on a fresh simulator and ending an ``advance`` on each event
@@ -81,19 +85,22 @@ MAX_NUDGES = 50
 class Section:
     """Where the hybrid state is sampled."""
 
-    kind: str = "touchdown"  # "touchdown" | "decision"
+    kind: str = "touchdown"  # "touchdown" | "decision" | "cycle"
     foot: str = "any"  # touchdown of "A", "B" or "any"
     relabel: bool = True  # touchdown coordinates as (stance, swing)
 
     def __post_init__(self):
-        if self.kind not in ("touchdown", "decision"):
-            raise ValueError(f"section kind must be 'touchdown' or 'decision', got {self.kind!r}")
+        if self.kind not in ("touchdown", "decision", "cycle"):
+            raise ValueError("section kind must be 'touchdown', 'decision' or 'cycle', got "
+                             f"{self.kind!r}")
         if self.foot not in ("A", "B", "any"):
             raise ValueError(f"section foot must be 'A', 'B' or 'any', got {self.foot!r}")
 
     def describe(self) -> str:
         if self.kind == "decision":
             return "decision instants"
+        if self.kind == "cycle":
+            return "cycle starts"
         return f"touchdown of {self.foot}" + (" (stance/swing)" if self.relabel else "")
 
     def is_hit(self, event: dict[str, Any]) -> bool:
@@ -290,6 +297,8 @@ def return_map(config: dict[str, Any], policy, start: SectionState, section: Sec
             if loop.failed[0]:
                 return None
         return _sample(loop, start.next_decision + count, float(loop.t[0]), None)
+    if section.kind == "cycle":
+        return _next_cycle_start(loop, policy, start, count, max_steps)
     hits: list[list[float]] = []
     found = 0
     if start.phase > 0:
@@ -324,6 +333,27 @@ def return_map(config: dict[str, Any], policy, start: SectionState, section: Sec
     samples, _ = replay_sections(loop, start_for_replay, np.array(actions[:last_seg]),
                                  [[h[-1]] if i == last_seg else [] for i, h in enumerate(kept)])
     return samples[-1] if samples else None
+
+
+#: Decisions allowed per cycle of a cycle controller before its return map gives up.
+MAX_CYCLE_DECISIONS = 1000
+
+
+def _next_cycle_start(loop: ClosedLoop, policy, start: SectionState, count: int,
+                      max_steps: int) -> SectionState | None:
+    """The `count`-th cycle start after `start` (a cycle start: the policy is called with
+    decision index 0, which begins its cycle afresh), the loop already restarted there."""
+    found = 0
+    for j in range(max(max_steps, count * MAX_CYCLE_DECISIONS)):
+        a = np.asarray(policy(loop.observe(), j), float).reshape(1, -1)
+        if j > 0 and policy.cycle_start[0]:
+            found += 1
+            if found == count:
+                return _sample(loop, start.next_decision + j, float(loop.t[0]), None)
+        loop.step(a, record_events=False)
+        if loop.failed[0]:
+            return None
+    return None
 
 
 @dataclass
@@ -481,8 +511,10 @@ def default_section(config: dict[str, Any], traj: Trajectory, k_max: int = 4) ->
     §6), when the episode has enough of them to show a period ≤ k_max. Otherwise, and for
     the stepladder, the decision instants: its hip-impulse gait slides as much as it steps
     (MODEL.md §7), and at the decision instants the fixed-rate closed loop is an autonomous
-    map, so its return map is exact.
+    map, so its return map is exact. A cycle controller's episode: its cycle starts.
     """
+    if traj.cycle_start is not None:
+        return Section("cycle", "any", relabel=False)
     if config["gait"] == "compass" and len(traj.touchdowns()) >= 2 * k_max + 4:
         return Section("touchdown", "any", relabel=True)
     return Section("decision", "any", relabel=False)
@@ -492,10 +524,10 @@ def sample_section(config: dict[str, Any], traj: Trajectory, section: Section, p
                    ) -> tuple[list[SectionState], bool]:
     """The trajectory's section states (exact post-event states for touchdowns, replayed in
     closed loop with `policy`, or open-loop from the recorded actions without it)."""
-    if section.kind == "decision":
+    if section.kind in ("decision", "cycle"):
         geo = geometry_of(config)
         out = []
-        for k in range(len(traj.t)):
+        for k in _section_decisions(traj, section):
             hip_s = float(geo.along(geo.hip(traj.q[k][None]))[0])
             out.append(SectionState(float(traj.t[k]), traj.feet[k], traj.q[k], traj.qd[k],
                                     hip_s, k, 0.0, None))
@@ -504,6 +536,15 @@ def sample_section(config: dict[str, Any], traj: Trajectory, section: Section, p
                          None)
     hits = [[]] + [section.hits(ev) for ev in traj.events]
     return replay_sections(ClosedLoop(config, 1), start, traj.actions, hits, policy)
+
+
+def _section_decisions(traj: Trajectory, section: Section) -> list[int]:
+    """The decision indices of a decision or cycle section's crossings."""
+    if section.kind == "decision":
+        return list(range(len(traj.t)))
+    if traj.cycle_start is None:
+        raise ValueError("a cycle section needs a trajectory of a cycle controller (cycle_start)")
+    return [int(k) for k in np.flatnonzero(traj.cycle_start)]
 
 
 def analyze_gait(config: dict[str, Any], traj: Trajectory, policy, section: Section | None = None,
@@ -607,6 +648,8 @@ def walking_of(config: dict[str, Any], traj: Trajectory, section: Section,
     events = [e for step in traj.events[k0:k_end] for e in step]
     if section.kind == "decision":
         cycles, unit = k_end - k0, "decision"
+    elif section.kind == "cycle":
+        cycles, unit = sum(k0 <= k < k_end for k in _section_decisions(traj, section)), "cycle"
     else:
         cycles, unit = sum(section.is_hit(e) for e in events), "touchdown"
     m = measure_walking(events, feet_along(geo, traj.q[k0]), feet_along(geo, traj.q[k_end]),
@@ -622,15 +665,22 @@ def _period_window(geo: Geometry, traj: Trajectory, section: Section, crossings:
                    n_samples: int | None) -> tuple[WalkingMeasure, str] | None:
     """The last `crossings` section crossings of `traj` as a periodic window (None: the
     episode is too short for them)."""
-    if section.kind == "decision":
-        k_end = traj.steps
-        k0 = k_end - crossings
-        if k0 < 0:
-            return None
+    if section.kind in ("decision", "cycle"):
+        ks = _section_decisions(traj, section) if section.kind == "cycle" else None
+        if ks is not None:
+            last = len(ks) - 1 if n_samples is None else min(n_samples, len(ks)) - 1
+            if last - crossings < 0:
+                return None
+            k0, k_end = ks[last - crossings], ks[last]
+        else:
+            k_end = traj.steps
+            k0 = k_end - crossings
+            if k0 < 0:
+                return None
         events = [e for step in traj.events[k0:k_end] for e in step]
         m = measure_walking(events, feet_along(geo, traj.q[k0]), feet_along(geo, traj.q[k_end]),
                             crossings, airborne_start=tuple(traj.feet[k0] == OFF), periodic=True)
-        return m, f"last period ({_count(crossings, 'decision')} {k0}–{k_end})"
+        return m, f"last period ({_count(crossings, section.kind)} {k0}–{k_end})"
     flat = [e for step in traj.events for e in step]
     hits = [i for i, e in enumerate(flat) if section.is_hit(e)]
     last = (len(hits) if n_samples is None else min(n_samples - 1, len(hits))) - 1

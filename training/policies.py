@@ -13,6 +13,8 @@ from typing import Protocol
 
 import numpy as np
 
+from stepladder_env import STEPPER_ID
+
 
 class Policy(Protocol):
     name: str
@@ -59,30 +61,42 @@ class DecoratorStepper:
     (six phases: lift, swing, settle B, then A) on the decorator env's target action: the
     feet's contact flags (observation 10, 11) advance each walker's phase; the phase's
     target angle [rad] is sent as θ3* / theta3_max. Stateful per row; a decision index 0
-    starts every row at phase 0."""
+    starts every row at phase 0. Each cycle's six targets are fixed at its start
+    (`cycle_targets`: the stepper's, with its cycle feedback); `cycle_start` flags the rows
+    whose last decision began a cycle (the gait detector's "cycle" section)."""
 
     PHASES = 6
 
-    def __init__(self, control_dt: float, theta3_max: float, stepper=None):
+    def __init__(self, control_dt: float, theta3_max: float, stepper=None, name: str = "stepper"):
         from stepladder_env.analysis.stepper import DEFAULT
 
-        self.name, self.act_dim = "stepper", 1
+        self.name, self.act_dim = name, 1
         self.stepper = stepper or DEFAULT
         self.dt, self.scale = float(control_dt), float(theta3_max)
         if max(abs(t) for t in self.stepper.targets) > self.scale:
             raise ValueError(f"the stepper's targets exceed theta3_max = {self.scale} rad")
         self.phase = np.zeros(0, int)
         self.t_in = np.zeros(0)
-        self.lift = np.zeros(0)  # each row's lift-B target of its current cycle
+        self.targets = np.zeros((0, 6))  # each row's targets of its current cycle [rad]
+        self.cycle_start = np.zeros(0, bool)
 
-    def reset(self, n: int, mask: np.ndarray | None = None) -> None:
-        """Starts rows (all, or those of `mask`) at phase 0."""
+    def cycle_targets(self, obs: np.ndarray) -> np.ndarray:
+        """(m, 6) targets [rad] of cycles starting at observations `obs` (m, 14)."""
+        out = np.tile(np.asarray(self.stepper.targets, float), (len(obs), 1))
+        out[:, 0] = self.stepper.lift_target(obs[:, 0])  # the cycle feedback (gain 0: none)
+        return out
+
+    def reset(self, obs: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """Starts rows (all, or those of `mask`) at phase 0 with a cycle from `obs`."""
+        n = len(obs)
         if mask is None or self.phase.shape != (n,):
             self.phase, self.t_in = np.zeros(n, int), np.zeros(n)
-            self.lift = np.full(n, float(self.stepper.targets[0]))
+            self.targets = self.cycle_targets(obs)
+            self.cycle_start = np.ones(n, bool)
         else:
             self.phase[mask], self.t_in[mask] = 0, 0.0
-            self.lift[mask] = self.stepper.targets[0]
+            self.targets[mask] = self.cycle_targets(obs[mask])
+            self.cycle_start = np.asarray(mask, bool).copy()
 
     def observe(self, obs: np.ndarray) -> None:
         """Advances the phases on the observation after a decision (one control period on)."""
@@ -92,19 +106,18 @@ class DecoratorStepper:
         n, s = len(self.phase), self.stepper
         # Both feet sticking (contact, no slide): the frame at rest (Stepper.rest).
         rest = None if not s.rest else ((obs[:, 10] > 0.5) & (obs[:, 11] > 0.5)
-                                        & (obs[:, 12] < 0.5) & (obs[:, 13] < 0.5))
+                                        & (obs[:, 12] == 0) & (obs[:, 13] == 0))
         nxt = next_phases(self.phase, self.t_in, obs[:, 10] < 0.5, obs[:, 11] < 0.5,
                           np.tile(s.settle, (n, 1)), np.full(n, s.lift_timeout), rest)
         self.t_in[nxt != self.phase] = 0.0
         wrapped = (self.phase == 5) & (nxt == 0)
-        self.lift[wrapped] = s.lift_target(obs[wrapped, 0])  # the cycle feedback (gain 0: none)
-        self.phase = nxt
+        if wrapped.any():
+            self.targets[wrapped] = self.cycle_targets(obs[wrapped])
+        self.phase, self.cycle_start = nxt, wrapped
 
     def action(self) -> np.ndarray:
         """(N, 1) actions of the current phases: θ3* / theta3_max."""
-        targets = np.asarray(self.stepper.targets)[self.phase]
-        targets = np.where(self.phase == 0, self.lift, targets)
-        return (targets / self.scale)[:, None]
+        return (self.targets[np.arange(len(self.phase)), self.phase] / self.scale)[:, None]
 
     def features(self) -> np.ndarray:
         """(N, 7): the phase one-hot and the time in it [s] (what a residual policy sees)."""
@@ -112,11 +125,26 @@ class DecoratorStepper:
 
     def __call__(self, obs: np.ndarray, step: int) -> np.ndarray:
         if step == 0 or self.phase.shape != (obs.shape[0],):
-            self.reset(obs.shape[0])
-            self.lift = np.asarray(self.stepper.lift_target(obs[:, 0]), float)  # as stepper.run
+            self.reset(obs)
         else:
             self.observe(obs)
         return self.action()
+
+
+class CycleResidual(DecoratorStepper):
+    """A policy trained on `StepladderStepper-v0` (one decision per cycle) run at the control
+    rate: at each cycle's start the trained policy sees the observation and corrects the
+    cycle's six targets exactly as the env does (`stepper_env.cycle_targets`)."""
+
+    def __init__(self, trained, control_dt: float, theta3_max: float, stepper, residual_max: float):
+        super().__init__(control_dt, theta3_max, stepper, name=trained.name)
+        self.trained, self.residual_max = trained, float(residual_max)
+
+    def cycle_targets(self, obs: np.ndarray) -> np.ndarray:
+        from stepladder_env.stepper_env import cycle_targets
+
+        a = np.asarray(self.trained(obs.astype(np.float32), 0), float).reshape(len(obs), 6)
+        return cycle_targets(self.stepper, obs[:, 0], a, self.residual_max, self.scale)
 
 
 class StepperResidual:
@@ -190,6 +218,12 @@ def load_policy(run_dir: str | Path, cfg, task_config: dict, model_file: str = "
     """A run's trained policy as the evaluator runs it (with its stepper when the run trained
     a residual on it, ``env.residual = "stepper"``)."""
     trained = TrainedPolicy.load(run_dir, model_file=model_file, stats_file=stats_file)
+    if cfg.env.id == STEPPER_ID:
+        from stepladder_env.stepper_env import split_options, stepper_of
+
+        own, _ = split_options(cfg.task_options())
+        return CycleResidual(trained, task_config["control_dt"], task_config["theta3_max"],
+                             stepper_of(own["stepper"]), own["residual_max"])
     if cfg.env.residual == "stepper":
         return StepperResidual(trained, task_config["control_dt"], task_config["theta3_max"],
                                cfg.env.residual_max)

@@ -33,7 +33,7 @@ class StepperResidualVecEnv(VecEnvWrapper):
 
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
-        self.stepper.reset(obs.shape[0])
+        self.stepper.reset(obs)
         return self._augment(obs)
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -51,5 +51,5 @@ class StepperResidualVecEnv(VecEnvWrapper):
                 last = infos[i].get("terminal_observation")
                 if last is not None:
                     infos[i]["terminal_observation"] = np.concatenate([last, feats[i]]).astype(np.float32)
-            self.stepper.reset(obs.shape[0], dones)
+            self.stepper.reset(obs, dones)
         return self._augment(obs), rewards, dones, infos

@@ -143,10 +143,13 @@ def net_progress(row: dict[str, Any], weight_mg: float | None = None) -> float:
 
 
 def rank_key(row: dict[str, Any]):
-    """Runs without an evaluation (failed, stopped early by ASHA) last."""
-    walks = bool(row.get("gait")) and row.get("falls", 1) == 0
+    """Walking by MODEL.md §9 first, then a cyclic gait without falls, then its stability,
+    then the net progress; runs without an evaluation (failed, stopped early by ASHA) last."""
+    steps = row.get("walking") == "walks"
+    cyclic = bool(row.get("gait")) and row.get("falls", 1) == 0
     stable = row.get("stable") is True
-    return ("distance" not in row, not walks, not stable, -net_progress(row))
+    return ("distance" not in row, not (steps and cyclic), not cyclic, not steps, not stable,
+            -net_progress(row))
 
 
 #: Columns of the search table: the run's identity, then the evaluation's.
@@ -313,7 +316,7 @@ def finish(cfg: Config, out_dir: Path, specs: list[RunSpec], results: list[RunRe
     for r in rows:
         if r.get("sanity") or r.get("baseline") or not r.get("run_dir"):
             continue
-        mode = "decorator" if "Decorator" in r["env"] else "impulse"
+        mode = "impulse" if "Impulse" in r["env"] else "decorator"  # or the per-cycle stepper
         if mode in pretrained:
             continue
         dest = out_dir / "pretrained" / mode

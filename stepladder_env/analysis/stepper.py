@@ -118,6 +118,22 @@ def next_phases(phase: np.ndarray, t_in: np.ndarray, off_a: np.ndarray, off_b: n
     return nxt
 
 
+def next_phase(phase: int, t_in: float, off_a: bool, off_b: bool, settle: tuple[float, float],
+               lift_timeout: float, at_rest: bool = True) -> int:
+    """`next_phases` for one walker (plain Python: the per-cycle env's inner loop)."""
+    if phase == 0:
+        return 3 if t_in > lift_timeout else (1 if off_b else 0)
+    if phase == 1:
+        return 2 if not off_b else 1
+    if phase == 2:
+        return 3 if t_in >= settle[0] - 1e-9 and at_rest else 2
+    if phase == 3:
+        return 0 if t_in > lift_timeout else (4 if off_a else 3)
+    if phase == 4:
+        return 5 if not off_a else 4
+    return 0 if t_in >= settle[1] - 1e-9 and at_rest else 5
+
+
 @dataclass
 class Run:
     """One closed-loop run of each of N walkers."""
