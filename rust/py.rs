@@ -22,7 +22,8 @@ use crate::model::walker::{
 use crate::sim::WalkerSim;
 use crate::snapshot::SNAPSHOT_WORDS;
 use crate::task::{
-    support_code, Actuation, Decision, DecoratorAction, Init, StepOut, TaskConfig, OBS_NAMES,
+    support_code, Actuation, Decision, DecoratorAction, Init, StepOut, StepperConfig, TaskConfig,
+    OBS_NAMES,
 };
 
 /// A declared slide may move against its direction by at most this [m/s] (a foot at rest).
@@ -837,7 +838,7 @@ impl PySimulator {
     }
 }
 
-const CONFIG_KEYS: [&str; 30] = [
+const CONFIG_KEYS: [&str; 33] = [
     "preset",
     "params",
     "actuation",
@@ -868,6 +869,9 @@ const CONFIG_KEYS: [&str; 30] = [
     "max_events",
     "decision",
     "max_stride_time",
+    "stepper",
+    "residual_max",
+    "max_cycle_time",
 ];
 
 fn get_f64(d: &Bound<'_, PyDict>, key: &str, default: f64) -> PyResult<f64> {
@@ -1015,16 +1019,88 @@ fn parse_task_config(d: &Bound<'_, PyDict>) -> PyResult<TaskConfig> {
         decision: match get_str(d, "decision", "clock")?.as_str() {
             "clock" => Decision::Clock,
             "touchdown" => Decision::Touchdown,
+            "cycle" => Decision::Cycle,
             other => {
                 return Err(value_error(format!(
-                    "config `decision` must be 'clock' or 'touchdown', got {other:?}"
+                    "config `decision` must be 'clock', 'touchdown' or 'cycle', got {other:?}"
                 )))
             }
         },
         max_stride_time: get_f64(d, "max_stride_time", def.max_stride_time)?,
+        stepper: parse_stepper(d, &def.stepper)?,
     };
     cfg.validate().map_err(|e| value_error(e.to_string()))?;
     Ok(cfg)
+}
+
+/// Config `stepper` (a dict: `targets` [rad] ×6, `settle` [s] ×2, `lift_timeout` [s], `rest`,
+/// `gain`, `reference` [rad], `max_correction` [rad]; `stepladder_env.analysis.stepper.Stepper`'s
+/// `to_dict()`), with `residual_max` [rad] and `max_cycle_time` [s]: the cycle decision's
+/// controller.
+fn parse_stepper(d: &Bound<'_, PyDict>, def: &StepperConfig) -> PyResult<StepperConfig> {
+    let mut st = StepperConfig {
+        residual_max: get_f64(d, "residual_max", def.residual_max)?,
+        max_cycle_time: get_f64(d, "max_cycle_time", def.max_cycle_time)?,
+        ..*def
+    };
+    let Some(v) = d.get_item("stepper")? else {
+        return Ok(st);
+    };
+    if v.is_none() {
+        return Ok(st);
+    }
+    const KEYS: [&str; 7] = [
+        "targets",
+        "settle",
+        "lift_timeout",
+        "rest",
+        "gain",
+        "reference",
+        "max_correction",
+    ];
+    let f = v.cast_into::<PyDict>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "config `stepper` must be a dict with {}",
+            KEYS.join(", ")
+        ))
+    })?;
+    for (k, _) in f.iter() {
+        let key: String = k.extract().unwrap_or_default();
+        if !KEYS.contains(&key.as_str()) {
+            return Err(value_error(format!(
+                "config `stepper`: unknown key {key:?}; keys are {}",
+                KEYS.join(", ")
+            )));
+        }
+    }
+    let array = |key: &str, out: &mut [f64]| -> PyResult<()> {
+        if let Some(v) = f.get_item(key)? {
+            let list: Vec<f64> = v.extract().map_err(|_| {
+                PyTypeError::new_err(format!("config `stepper.{key}` must be a list of numbers"))
+            })?;
+            if list.len() != out.len() {
+                return Err(value_error(format!(
+                    "config `stepper.{key}` must have {} entries, got {}",
+                    out.len(),
+                    list.len()
+                )));
+            }
+            out.copy_from_slice(&list);
+        }
+        Ok(())
+    };
+    array("targets", &mut st.targets)?;
+    array("settle", &mut st.settle)?;
+    st.lift_timeout = get_f64(&f, "lift_timeout", st.lift_timeout)?;
+    st.gain = get_f64(&f, "gain", st.gain)?;
+    st.reference = get_f64(&f, "reference", st.reference)?;
+    st.max_correction = get_f64(&f, "max_correction", st.max_correction)?;
+    if let Some(v) = f.get_item("rest")? {
+        st.rest = v
+            .extract()
+            .map_err(|_| PyTypeError::new_err("config `stepper.rest` must be a bool"))?;
+    }
+    Ok(st)
 }
 
 /// Config `feedforward`: the residual task's open-loop gait, a dict with `offset` [rad], `amp`
@@ -1159,9 +1235,21 @@ fn config_dict<'py>(py: Python<'py>, c: &TaskConfig) -> PyResult<Bound<'py, PyDi
         match c.decision {
             Decision::Clock => "clock",
             Decision::Touchdown => "touchdown",
+            Decision::Cycle => "cycle",
         },
     )?;
     d.set_item("max_stride_time", c.max_stride_time)?;
+    let st = PyDict::new(py);
+    st.set_item("targets", c.stepper.targets.to_vec())?;
+    st.set_item("settle", c.stepper.settle.to_vec())?;
+    st.set_item("lift_timeout", c.stepper.lift_timeout)?;
+    st.set_item("rest", c.stepper.rest)?;
+    st.set_item("gain", c.stepper.gain)?;
+    st.set_item("reference", c.stepper.reference)?;
+    st.set_item("max_correction", c.stepper.max_correction)?;
+    d.set_item("stepper", st)?;
+    d.set_item("residual_max", c.stepper.residual_max)?;
+    d.set_item("max_cycle_time", c.stepper.max_cycle_time)?;
     Ok(d)
 }
 

@@ -8,7 +8,7 @@ use crate::model::contact::Contact;
 use crate::model::decorator::{Decorator, FourierMotion};
 use crate::model::params::Params;
 use crate::model::trig::Angles;
-use crate::model::walker::{EventKind, Gait, ModelOptions};
+use crate::model::walker::{EventKind, Failure, Gait, ModelOptions};
 use crate::poincare::compass_fixed_point;
 use crate::rng::Rng;
 use crate::sim::WalkerSim;
@@ -44,6 +44,77 @@ pub enum Decision {
     /// Right after each touchdown (once per step of the gait), or after `max_stride_time`
     /// without one: the step-to-step (Poincaré) map becomes the agent's time step.
     Touchdown,
+    /// Once per cycle of the six-phase stepper `stepper` (decorator, target action): the
+    /// action corrects the cycle's six targets, the stepper runs them every `control_dt`
+    /// until the cycle ends (the cycle map becomes the agent's time step).
+    Cycle,
+}
+
+/// The six-phase decorator stepper of `Decision::Cycle`
+/// (`stepladder_env.analysis.stepper`): phases lift B, swing B, settle B, lift A, swing A,
+/// settle A; a lift phase ends when its foot is off the ground (or after `lift_timeout`,
+/// passing to the other foot's lift), a swing phase when it is back, a settle phase after
+/// its time (and, with `rest`, once both feet stick). One cycle is one pass 0 → 5.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepperConfig {
+    /// The phases' drive targets θ3* [rad].
+    pub targets: [f64; 6],
+    /// Settle times of phases 2 and 5 [s].
+    pub settle: [f64; 2],
+    pub lift_timeout: f64,
+    /// Settle phases also wait for both feet to stick (every cycle starts at rest).
+    pub rest: bool,
+    /// Cycle feedback: the lift-B target is targets[0] + clip(gain (θ1 − reference),
+    /// ±max_correction), θ1 at the cycle's start (as observed, f32).
+    pub gain: f64,
+    pub reference: f64,
+    pub max_correction: f64,
+    /// θ3*_k = target_k + residual_max · a_k [rad], clipped to ±theta3_max.
+    pub residual_max: f64,
+    /// A cycle longer than this [s] ends the episode in failure `stuck`.
+    pub max_cycle_time: f64,
+}
+
+impl Default for StepperConfig {
+    /// `stepladder_env.analysis.stepper.PERIODIC`, the rest-gated controller of the open-loop
+    /// periodic gait (the Python side passes its own record; this is the fallback).
+    fn default() -> Self {
+        Self {
+            targets: [0.09666, 0.48419, 0.58185, 0.14339, 0.14076, 0.19777],
+            settle: [0.77486, 0.63683],
+            lift_timeout: 1.5,
+            rest: true,
+            gain: 0.0,
+            reference: 0.0,
+            max_correction: 1.0,
+            residual_max: 0.1,
+            max_cycle_time: 10.0,
+        }
+    }
+}
+
+impl StepperConfig {
+    /// The lift-B target of a cycle starting at opening θ1 [rad].
+    pub fn lift_target(&self, theta1: f64) -> f64 {
+        let du = self.gain * (theta1 - self.reference);
+        self.targets[0] + du.clamp(-self.max_correction, self.max_correction)
+    }
+
+    /// The phase after a control period (`stepper.next_phase`), `t_in` [s] spent in `phase`.
+    pub fn next_phase(&self, phase: usize, t_in: f64, off: [bool; 2], at_rest: bool) -> usize {
+        let (off_a, off_b) = (off[0], off[1]);
+        match phase {
+            0 if t_in > self.lift_timeout => 3,
+            0 if off_b => 1,
+            1 if !off_b => 2,
+            2 if t_in >= self.settle[0] - 1e-9 && at_rest => 3,
+            3 if t_in > self.lift_timeout => 0,
+            3 if off_a => 4,
+            4 if !off_a => 5,
+            5 if t_in >= self.settle[1] - 1e-9 && at_rest => 0,
+            p => p,
+        }
+    }
 }
 
 /// Starting state distribution.
@@ -111,6 +182,8 @@ pub struct TaskConfig {
     pub decision: Decision,
     /// With `Decision::Touchdown`: the longest step [s] before the agent decides anyway.
     pub max_stride_time: f64,
+    /// With `Decision::Cycle`: the stepper the agent corrects.
+    pub stepper: StepperConfig,
 }
 
 /// A config value failed validation.
@@ -149,6 +222,7 @@ impl Default for TaskConfig {
             max_events: 64,
             decision: Decision::Clock,
             max_stride_time: 2.0,
+            stepper: StepperConfig::default(),
         }
     }
 }
@@ -217,9 +291,10 @@ impl TaskConfig {
     }
 
     pub fn act_dim(&self) -> usize {
-        match self.actuation {
-            Actuation::Impulse => 2,
-            Actuation::Decorator => 1,
+        match (self.actuation, self.decision) {
+            (Actuation::Impulse, _) => 2,
+            (Actuation::Decorator, Decision::Cycle) => 6,
+            (Actuation::Decorator, _) => 1,
         }
     }
 
@@ -329,11 +404,71 @@ impl TaskConfig {
                 message: "'decorator' needs m_torso > 0".into(),
             });
         }
+        if self.decision == Decision::Cycle {
+            self.validate_stepper()?;
+        }
         if self.init == Init::Goswami && self.model.gait != Gait::Compass {
             return Err(ConfigError {
                 field: "init",
                 message: "'goswami' needs gait 'compass'".into(),
             });
+        }
+        Ok(())
+    }
+
+    fn validate_stepper(&self) -> Result<(), ConfigError> {
+        let err = |field: &'static str, message: String| Err(ConfigError { field, message });
+        if self.actuation != Actuation::Decorator
+            || self.decorator_action != DecoratorAction::Target
+        {
+            return err(
+                "decision",
+                "'cycle' needs actuation 'decorator' with decorator_action 'target'".into(),
+            );
+        }
+        let st = &self.stepper;
+        if !st
+            .targets
+            .iter()
+            .all(|t| t.is_finite() && t.abs() <= self.theta3_max)
+        {
+            return err(
+                "stepper",
+                format!(
+                    "targets must be finite and within ±theta3_max = {} rad",
+                    self.theta3_max
+                ),
+            );
+        }
+        let finite = [st.gain, st.reference, st.max_correction]
+            .iter()
+            .all(|v| v.is_finite());
+        let settle = st.settle.iter().all(|v| v.is_finite() && *v >= 0.0);
+        if !(finite
+            && settle
+            && st.max_correction >= 0.0
+            && st.lift_timeout.is_finite()
+            && st.lift_timeout > 0.0)
+        {
+            return err(
+                "stepper",
+                "needs finite gain and reference, max_correction >= 0, settle times >= 0 [s], \
+                 lift_timeout > 0 [s]"
+                    .into(),
+            );
+        }
+        if !(st.residual_max.is_finite() && st.residual_max > 0.0) {
+            return err(
+                "residual_max",
+                format!("must be finite and > 0 [rad], got {}", st.residual_max),
+            );
+        }
+        if !(st.max_cycle_time.is_finite() && st.max_cycle_time > 0.0 && st.max_cycle_time <= 60.0)
+        {
+            return err(
+                "max_cycle_time",
+                format!("must be in (0, 60] s, got {}", st.max_cycle_time),
+            );
         }
         Ok(())
     }
@@ -585,6 +720,44 @@ impl TaskEnv {
         out
     }
 
+    /// One cycle of the stepper with its targets corrected by `a` (clipped to [−1, 1]).
+    fn run_cycle(&mut self, cfg: &TaskConfig, a: &[f64; 6]) {
+        let st = &cfg.stepper;
+        // θ1 as the policy observed it (the observation is f32).
+        let theta1 = f64::from(self.sim.q()[2] as f32);
+        let mut targets = st.targets;
+        targets[0] = st.lift_target(theta1);
+        for (t, ak) in targets.iter_mut().zip(a) {
+            *t = (*t + st.residual_max * ak).clamp(-cfg.theta3_max, cfg.theta3_max);
+        }
+        let limit = (st.max_cycle_time / cfg.control_dt).round().max(1.0) as usize;
+        let (mut phase, mut t_in) = (0usize, 0.0);
+        for _ in 0..limit {
+            self.sim.walker.decorator = Decorator::Track {
+                target: targets[phase],
+                omega: cfg.drive_omega,
+            };
+            self.sim.advance(cfg.control_dt);
+            if self.sim.status.is_some() {
+                return;
+            }
+            t_in += cfg.control_dt;
+            let feet = self.sim.z.mode.feet;
+            let at_rest = !st.rest || feet.iter().all(|f| *f == Contact::Stick);
+            let off = feet.map(|f| !f.on_ground());
+            let next = st.next_phase(phase, t_in, off, at_rest);
+            if next != phase {
+                t_in = 0.0;
+            }
+            let wrapped = phase == 5 && next == 0;
+            phase = next;
+            if wrapped {
+                return;
+            }
+        }
+        self.sim.status = Some(Failure::Stuck);
+    }
+
     fn step_scored(&mut self, cfg: &TaskConfig, action: &[f64]) -> (StepOut, Angles) {
         self.sim.clear_events();
         let clip = |v: f64| if v.is_nan() { 0.0 } else { v.clamp(-1.0, 1.0) };
@@ -593,6 +766,7 @@ impl TaskEnv {
                 let p = Vector2::new(clip(action[0]), clip(action[1])) * cfg.impulse_max;
                 self.sim.apply_hip_impulse(p);
             }
+            Actuation::Decorator if cfg.decision == Decision::Cycle => {}
             Actuation::Decorator => {
                 let a = clip(action[0]);
                 self.sim.walker.decorator = match cfg.decorator_action {
@@ -619,6 +793,10 @@ impl TaskEnv {
                 Decision::Touchdown => {
                     self.sim
                         .advance_until(cfg.max_stride_time, |e| e.kind == EventKind::Touchdown);
+                }
+                Decision::Cycle => {
+                    let a: [f64; 6] = std::array::from_fn(|k| clip(action[k]));
+                    self.run_cycle(cfg, &a);
                 }
             }
         }
@@ -761,6 +939,70 @@ mod tests {
 
     /// Deciding at each touchdown: on the passive compass gait every step is one gait step,
     /// ending right after its touchdown, and lasts the published period.
+    /// The stepladder with the decorator on leg B deciding once per cycle of the periodic
+    /// stepper (StepladderStepper-v0's task).
+    fn cycle_task() -> TaskConfig {
+        TaskConfig {
+            params: Params::stepladder(),
+            model: ModelOptions {
+                mount: crate::model::dynamics::DecoratorMount::LegB,
+                ..ModelOptions::default()
+            },
+            actuation: Actuation::Decorator,
+            control_dt: 0.02,
+            theta3_max: 1.5,
+            reset_noise: 0.0,
+            decision: Decision::Cycle,
+            ..TaskConfig::default()
+        }
+    }
+
+    /// Each decision is one cycle: it lifts and places both feet, ends at rest (both feet
+    /// sticking) on the control grid, and the hip advances.
+    #[test]
+    fn cycle_decisions_step_both_feet_and_end_at_rest() {
+        let cfg = cycle_task();
+        assert_eq!(cfg.act_dim(), 6);
+        cfg.validate().unwrap();
+        let mut env = TaskEnv::new(&cfg, 0);
+        env.reset(&cfg, None, None);
+        let mut t_prev = env.sim.z.t;
+        for _ in 0..4 {
+            let out = env.step(&cfg, &[0.0; 6]);
+            assert!(!out.terminated);
+            assert!(out.progress > 0.05, "progress {}", out.progress);
+            assert_eq!(env.sim.z.mode.feet, [Contact::Stick, Contact::Stick]);
+            let periods = (env.sim.z.t - t_prev) / cfg.control_dt;
+            assert!((periods - periods.round()).abs() < 1e-6 && periods > 50.0);
+            for foot in [0, 1] {
+                let lands = |e: &crate::model::walker::Event| {
+                    e.kind == EventKind::Touchdown && e.foot == Some(foot)
+                };
+                assert!(env.sim.events.iter().any(lands), "foot {foot} lands");
+            }
+            t_prev = env.sim.z.t;
+        }
+    }
+
+    /// A cycle that cannot end in time is the task's failure `stuck`, with the fall penalty.
+    #[test]
+    fn a_cycle_past_max_cycle_time_is_stuck() {
+        let mut cfg = cycle_task();
+        cfg.stepper.max_cycle_time = 1.0;
+        let mut env = TaskEnv::new(&cfg, 0);
+        env.reset(&cfg, None, None);
+        let out = env.step(&cfg, &[0.0; 6]);
+        assert!(out.terminated);
+        assert_eq!(out.failure, Failure::Stuck as u8);
+        assert_eq!(out.reward_fall, -cfg.weights.fall);
+        assert!((env.sim.z.t - 1.0).abs() < 1e-9);
+        let bad = TaskConfig {
+            decorator_action: DecoratorAction::Accel,
+            ..cycle_task()
+        };
+        assert_eq!(bad.validate().unwrap_err().field, "decision");
+    }
+
     #[test]
     fn touchdown_decisions_step_once_per_gait_step() {
         let cfg = TaskConfig {

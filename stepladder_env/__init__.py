@@ -48,27 +48,23 @@ __all__ = [
     "TaskBatch",
 ]
 
-#: Registered ids, their classes (module:attr) and step limits.
+#: Registered ids, their classes (in stepladder_env.envs unless given as module:attr, and
+#: stepladder_env.vector) and step limits.
 _REGISTRY = {
     "StepladderImpulse-v0": ("StepladderImpulseEnv", "StepladderImpulseVectorEnv", 400),
     "StepladderDecorator-v0": ("StepladderDecoratorEnv", "StepladderDecoratorVectorEnv", 400),
     "StepladderDecorator-v1": ("StepladderDecoratorLegBEnv", "StepladderDecoratorLegBVectorEnv", 400),
+    "StepladderStepper-v0": ("stepladder_env.stepper_env:StepladderStepperEnv", "StepladderStepperVectorEnv", 20),
     "CompassGait-v0": ("CompassGaitEnv", "CompassGaitVectorEnv", 400),
 }
-#: Ids without a native vector env (``gymnasium.make_vec`` runs copies of the single env):
-#: a step of `StepladderStepper-v0` is a whole cycle, of a length that differs between envs.
-_SINGLE_ONLY = {"StepladderStepper-v0": ("stepladder_env.stepper_env:StepladderStepperEnv", 20)}
-ENV_IDS = tuple(_REGISTRY)  # the ids with a native vector env and SB3 VecEnv
+ENV_IDS = tuple(_REGISTRY)
 STEPPER_ID = "StepladderStepper-v0"
 
 for _id, (_single, _vector, _steps) in _REGISTRY.items():
     if _id not in _gym.registry:
         _gym.register(
             id=_id,
-            entry_point=f"stepladder_env.envs:{_single}",
+            entry_point=_single if ":" in _single else f"stepladder_env.envs:{_single}",
             vector_entry_point=f"stepladder_env.vector:{_vector}",
             max_episode_steps=_steps,
         )
-for _id, (_entry, _steps) in _SINGLE_ONLY.items():
-    if _id not in _gym.registry:
-        _gym.register(id=_id, entry_point=_entry, max_episode_steps=_steps)

@@ -69,8 +69,9 @@ def merge_config(defaults: Mapping[str, Any], options: Mapping[str, Any]) -> dic
     """The task config of an env id: its defaults updated by the user's options.
 
     ``params`` overrides are merged (an env id's parameter overrides stay unless the user
-    overrides the same field); every other key is replaced. Keys and values are validated by
-    the Rust core, which names the offending key.
+    overrides the same field); every other key is replaced. A named `stepper` ("periodic",
+    "default") becomes its dict. Keys and values are validated by the Rust core, which names
+    the offending key.
     """
     config = copy.deepcopy(dict(defaults))
     for key, value in options.items():
@@ -78,6 +79,10 @@ def merge_config(defaults: Mapping[str, Any], options: Mapping[str, Any]) -> dic
             config[key] = {**config[key], **value}
         else:
             config[key] = copy.deepcopy(value)
+    if isinstance(config.get("stepper"), str):  # a named controller of analysis.stepper
+        from stepladder_env.stepper_env import stepper_of
+
+        config["stepper"] = stepper_of(config["stepper"]).to_dict()
     return config
 
 
@@ -303,7 +308,8 @@ _COMMON_DOC = """
       below `fall_height`·l above the ground), `flight` (no foot on the ground),
       `legs_crossed` (stepladder gait: foot A passes foot B), `slip` (contact="stick" with
       friction="fail"), `painleve` (an inconsistent contact problem), `numerical`,
-      `event_cap` (more than `max_events` events in one step).
+      `event_cap` (more than `max_events` events in one step), `stuck` (decision="cycle": a
+      cycle longer than `max_cycle_time`).
     - Truncation: after `max_episode_steps` steps (registered, see below; pass
       `max_episode_steps=` to `gymnasium.make` to change it).
 
@@ -339,8 +345,10 @@ _COMMON_DOC = """
     | `rtol`, `atol` | 1e-8, 1e-9 | – | DOPRI5 tolerances |
     | `h_max` | 0.02 | s | DOPRI5 largest step |
     | `max_events` | 64 | – | events allowed per control step (then `event_cap`) |
-    | `decision` | "clock" | – | "clock" (every control_dt) or "touchdown" (right after each) |
+    | `decision` | "clock" | – | "clock" (every control_dt), "touchdown" (right after each) or "cycle" (per cycle of `stepper`) |
     | `max_stride_time` | 2.0 | s | decision="touchdown": decide anyway after this long |
+    | `stepper` | "periodic" | – | decision="cycle": the six-phase controller ("periodic", "default" or a `Stepper.to_dict()`) |
+    | `residual_max`, `max_cycle_time` | 0.1, 10 | rad, s | decision="cycle": target correction per unit action; the longest cycle (then `stuck`) |
     | `render_mode` | None | – | None, "rgb_array" ((400, 600, 3) uint8 frames) or "human" (pygame) |
     | `num_threads` | None | – | Rust worker threads (results do not depend on it) |
 

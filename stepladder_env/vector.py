@@ -48,6 +48,7 @@ from stepladder_env.envs import (
     seeds_for,
     writable_state,
 )
+from stepladder_env.stepper_env import StepladderStepperEnv
 from stepladder_env.rendering import WalkerRenderer
 
 
@@ -298,3 +299,10 @@ class CompassGaitVectorEnv(StepladderVectorEnv):
     """`CompassGait-v0` batched (see :class:`StepladderVectorEnv`)."""
 
     single_env_class = CompassGaitEnv
+
+
+class StepladderStepperVectorEnv(StepladderVectorEnv):
+    """`StepladderStepper-v0` batched (see :class:`StepladderVectorEnv`): each env runs its
+    own cycle, of its own length, inside the one Rust call."""
+
+    single_env_class = StepladderStepperEnv

@@ -48,7 +48,8 @@ def assert_same(a, b):
 def test_ids_are_registered_with_step_limits():
     for env_id in IDS:
         spec = gym.spec(env_id)
-        assert spec.max_episode_steps == 400
+        # 20 s of control steps; the stepper decides once per cycle: 20 cycles (about 50 s)
+        assert spec.max_episode_steps == (20 if env_id == stepladder_env.STEPPER_ID else 400)
         assert spec.vector_entry_point is not None
 
 
@@ -81,7 +82,7 @@ def test_spaces_dtypes_and_info(env_id):
     assert info["qd"].shape == (5,)
     assert info["mode"] in ("A", "B", "DS")
     assert info["t"] == 0.0
-    act_dim = 1 if env_id.startswith("StepladderDecorator") else 2
+    act_dim = {"StepladderDecorator": 1, "StepladderStepper": 6}.get(env_id.split("-")[0], 2)
     assert env.action_space == gym.spaces.Box(-1, 1, (act_dim,), np.float32)
 
     obs, reward, terminated, truncated, info = env.step(np.zeros(act_dim, np.float32))
@@ -112,7 +113,10 @@ def test_spaces_dtypes_and_info(env_id):
     assert isinstance(info["events"], list)
     assert info["q"].shape == (5,)
     assert info["qd"].shape == (5,)
-    assert info["t"] == pytest.approx(env.unwrapped.config["control_dt"])
+    if env_id == stepladder_env.STEPPER_ID:  # one cycle: many control periods
+        assert info["t"] > 1.0 and len(info["events"]) >= 2
+    else:
+        assert info["t"] == pytest.approx(env.unwrapped.config["control_dt"])
     env.close()
 
 

@@ -55,7 +55,7 @@ def test_a_zero_action_is_the_periodic_stepper_cycle_by_cycle():
         assert not term and not trunc
         starts.append(obs[0])
         times.append(info["t"])
-        assert info["control_steps"] == round(info["cycle_time"] / 0.02)
+        assert abs(info["t"] / 0.02 - round(info["t"] / 0.02)) < 1e-6  # whole control periods
     run = st.run(st.Setup(), [st.PERIODIC], 6 * 3.0)
     assert len(run.cycle_t[0]) >= 6
     np.testing.assert_allclose(times, run.cycle_t[0][:6], atol=1e-9)
@@ -77,9 +77,10 @@ def test_a_stuck_cycle_ends_the_episode_with_the_fall_penalty():
     env.reset(seed=0)
     _, _, term, trunc, info = env.step(np.zeros(6, np.float32))
     assert term and not trunc
-    assert info["failure"] == STUCK and info["cycle_timeout"]
-    assert info["control_steps"] == 50
+    assert info["failure"] == STUCK
+    assert info["t"] == pytest.approx(1.0, abs=1e-9)  # 50 control periods
     assert info["reward_fall"] == -1.0
+    assert STUCK in stepladder_env.FAILURE_NAMES.values()
 
 
 def test_bad_options_are_clear_errors():
@@ -87,8 +88,14 @@ def test_bad_options_are_clear_errors():
         gym.make(ID, stepper="walk")
     with pytest.raises(ValueError, match="residual_max"):
         gym.make(ID, residual_max=0.0)
-    with pytest.raises(ValueError, match="decorator_action"):
+    with pytest.raises(ValueError, match="decision"):
         gym.make(ID, decorator_action="accel")
+    with pytest.raises(ValueError, match="theta3_max"):
+        gym.make(ID, theta3_max=0.3)  # the periodic stepper's targets reach 0.58 rad
+    with pytest.raises(ValueError, match="unknown key"):
+        gym.make(ID, stepper={"targets": [0.0] * 6, "speed": 1.0})
+    with pytest.raises(ValueError, match="6 entries"):
+        gym.make(ID, stepper={"targets": [0.0] * 5})
     with pytest.raises(ValueError, match="shape"):
         env = gym.make(ID)
         env.reset(seed=0)
@@ -112,7 +119,8 @@ def test_the_evaluator_replays_the_env_cycle_by_cycle():
     first = env_starts[0]
     q0 = np.array([[0.0, 0.0, first[0], first[1], first[2]]])
     loop.set_state("DS", q0, np.zeros((1, 5)))
-    ctrl = CycleResidual(policy, u.config["control_dt"], u.theta3_max, u.stepper, u.residual_max)
+    ctrl = CycleResidual(policy, u.config["control_dt"], u.config["theta3_max"], u.stepper,
+                         u.config["residual_max"])
     loop_starts = []
     for k in range(len(env_starts) * 200):
         o = loop.observe()
@@ -123,6 +131,7 @@ def test_the_evaluator_replays_the_env_cycle_by_cycle():
                 break
         loop.step(a)
     np.testing.assert_allclose(np.array(loop_starts), np.array(env_starts), atol=1e-6)
+    assert len(env_starts) >= 3
 
 
 def test_cycle_targets_clip_to_the_drive_range():

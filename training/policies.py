@@ -13,7 +13,6 @@ from typing import Protocol
 
 import numpy as np
 
-from stepladder_env import STEPPER_ID
 
 
 class Policy(Protocol):
@@ -147,6 +146,14 @@ class CycleResidual(DecoratorStepper):
         return cycle_targets(self.stepper, obs[:, 0], a, self.residual_max, self.scale)
 
 
+def cycle_residual(trained, task_config: dict) -> CycleResidual:
+    """A per-cycle policy of a ``decision = "cycle"`` task at the evaluator's control rate."""
+    from stepladder_env.stepper_env import stepper_of
+
+    return CycleResidual(trained, task_config["control_dt"], task_config["theta3_max"],
+                         stepper_of(task_config["stepper"]), task_config["residual_max"])
+
+
 class StepperResidual:
     """A trained residual on the stepper: θ3* = stepper target + residual_max · a, the
     policy seeing the observation with the stepper's phase features appended."""
@@ -218,12 +225,8 @@ def load_policy(run_dir: str | Path, cfg, task_config: dict, model_file: str = "
     """A run's trained policy as the evaluator runs it (with its stepper when the run trained
     a residual on it, ``env.residual = "stepper"``)."""
     trained = TrainedPolicy.load(run_dir, model_file=model_file, stats_file=stats_file)
-    if cfg.env.id == STEPPER_ID:
-        from stepladder_env.stepper_env import split_options, stepper_of
-
-        own, _ = split_options(cfg.task_options())
-        return CycleResidual(trained, task_config["control_dt"], task_config["theta3_max"],
-                             stepper_of(own["stepper"]), own["residual_max"])
+    if task_config.get("decision") == "cycle":
+        return cycle_residual(trained, task_config)
     if cfg.env.residual == "stepper":
         return StepperResidual(trained, task_config["control_dt"], task_config["theta3_max"],
                                cfg.env.residual_max)

@@ -88,10 +88,13 @@ pub enum Failure {
     Painleve = 5,
     Numerical = 6,
     EventCap = 7,
+    /// Not physics: the task's cycle controller (`decision = "cycle"`) did not finish its
+    /// cycle within `max_cycle_time` (a lift that never lifts, a settle that never rests).
+    Stuck = 8,
 }
 
 impl Failure {
-    pub const ALL: [Failure; 7] = [
+    pub const ALL: [Failure; 8] = [
         Failure::Fall,
         Failure::Flight,
         Failure::LegsCrossed,
@@ -99,6 +102,7 @@ impl Failure {
         Failure::Painleve,
         Failure::Numerical,
         Failure::EventCap,
+        Failure::Stuck,
     ];
     pub fn name(self) -> &'static str {
         match self {
@@ -109,6 +113,7 @@ impl Failure {
             Failure::Painleve => "painleve",
             Failure::Numerical => "numerical",
             Failure::EventCap => "event_cap",
+            Failure::Stuck => "stuck",
         }
     }
     pub fn from_code(c: u8) -> Option<Self> {
