@@ -54,7 +54,11 @@ _REGISTRY = {
     "StepladderImpulse-v0": ("StepladderImpulseEnv", "StepladderImpulseVectorEnv", 400),
     "StepladderDecorator-v0": ("StepladderDecoratorEnv", "StepladderDecoratorVectorEnv", 400),
     "StepladderDecorator-v1": ("StepladderDecoratorLegBEnv", "StepladderDecoratorLegBVectorEnv", 400),
-    "StepladderStepper-v0": ("stepladder_env.stepper_env:StepladderStepperEnv", "StepladderStepperVectorEnv", 20),
+    "StepladderStepper-v0": (
+        "stepladder_env.stepper_env:StepladderStepperEnv",
+        "StepladderStepperVectorEnv",
+        20,
+    ),
     "CompassGait-v0": ("CompassGaitEnv", "CompassGaitVectorEnv", 400),
 }
 ENV_IDS = tuple(_REGISTRY)

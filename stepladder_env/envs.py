@@ -345,10 +345,11 @@ _COMMON_DOC = """
     | `rtol`, `atol` | 1e-8, 1e-9 | – | DOPRI5 tolerances |
     | `h_max` | 0.02 | s | DOPRI5 largest step |
     | `max_events` | 64 | – | events allowed per control step (then `event_cap`) |
-    | `decision` | "clock" | – | "clock" (every control_dt), "touchdown" (right after each) or "cycle" (per cycle of `stepper`) |
+    | `decision` | "clock" | – | "clock" (every control_dt), "touchdown" (after each), "cycle" |
     | `max_stride_time` | 2.0 | s | decision="touchdown": decide anyway after this long |
-    | `stepper` | "periodic" | – | decision="cycle": the six-phase controller ("periodic", "default" or a `Stepper.to_dict()`) |
-    | `residual_max`, `max_cycle_time` | 0.1, 10 | rad, s | decision="cycle": target correction per unit action; the longest cycle (then `stuck`) |
+    | `stepper` | "periodic" | – | decision="cycle": the controller ("periodic", "default", a dict) |
+    | `residual_max` | 0.1 | rad | decision="cycle": target correction per unit action |
+    | `max_cycle_time` | 10.0 | s | decision="cycle": the longest cycle (then `stuck`) |
     | `render_mode` | None | – | None, "rgb_array" ((400, 600, 3) uint8 frames) or "human" (pygame) |
     | `num_threads` | None | – | Rust worker threads (results do not depend on it) |
 

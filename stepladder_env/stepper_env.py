@@ -15,7 +15,6 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import NDArray
 
 from stepladder_env.envs import _COMMON_DOC, StepladderDecoratorLegBEnv
@@ -93,7 +92,9 @@ class StepladderStepperEnv(StepladderDecoratorLegBEnv):
     `stuck`, with the fall penalty w_fall, since a walker whose controller is stuck has
     stopped walking.
 """
-        + _COMMON_DOC.replace("- v0: initial release.", "- v0: initial release (on `StepladderDecorator-v1`'s physics).")
+        + _COMMON_DOC.replace(
+            "- v0: initial release.", "- v0: initial release (on `StepladderDecorator-v1`'s physics)."
+        )
         + """
     Registered as `StepladderStepper-v0` with `max_episode_steps=20` (20 cycles, about 50 s).
     """

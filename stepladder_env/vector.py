@@ -48,8 +48,8 @@ from stepladder_env.envs import (
     seeds_for,
     writable_state,
 )
-from stepladder_env.stepper_env import StepladderStepperEnv
 from stepladder_env.rendering import WalkerRenderer
+from stepladder_env.stepper_env import StepladderStepperEnv
 
 
 def _check_positive_int(name: str, value: Any, *, allow_none: bool = False) -> int | None:

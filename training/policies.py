@@ -14,7 +14,6 @@ from typing import Protocol
 import numpy as np
 
 
-
 class Policy(Protocol):
     name: str
     act_dim: int
