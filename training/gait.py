@@ -40,7 +40,11 @@ central finite differences, each perturbed copy restarted with ``set_state``; th
 stable when every eigenvalue of ∂P/∂x has modulus < 1. The clock of a fixed-rate controller
 is held at its nominal phase (the time from the section to the next decision), which is the
 exact linearization when the gait's period is a multiple of the control period and an
-approximation otherwise (written in the report's note).
+approximation otherwise (written in the report's note). A cycle controller switches its phases
+at control instants and its cycle holds many touchdowns, so its cycle map is piecewise smooth:
+a perturbed copy that switches a phase in another control period than the nominal, or whose
+events differ (another bounce, an event in another period), crossed onto another piece, and
+the differences are taken again with a step ten times smaller (down to 1e-8), as the note says.
 
 Walking (MODEL.md §9, `stepladder_env.analysis.walking`): every report also measures each
 foot's net, air and ground advance over a window of the episode (`walking_of`): the last
@@ -124,6 +128,9 @@ class SectionState:
     next_decision: int  # index of the next decision of the controller
     phase: float  # time from the sample to that decision [s] (0 at decision instants)
     held: np.ndarray | None  # action in force until then (None at decision instants)
+    #: A cycle controller's phase switches and the events on the way here, by control period
+    #: (which smooth piece of a piecewise-smooth return map); None elsewhere.
+    schedule: tuple[tuple[Any, ...], ...] | None = None
 
 
 # --- coordinates ---------------------------------------------------------------------------
@@ -343,17 +350,31 @@ def _next_cycle_start(loop: ClosedLoop, policy, start: SectionState, count: int,
                       max_steps: int) -> SectionState | None:
     """The `count`-th cycle start after `start` (a cycle start: the policy is called with
     decision index 0, which begins its cycle afresh), the loop already restarted there."""
-    found = 0
+    found, schedule, last = 0, [], None
     for j in range(max(max_steps, count * MAX_CYCLE_DECISIONS)):
         a = np.asarray(policy(loop.observe(), j), float).reshape(1, -1)
+        phase = int(policy.phase[0]) if hasattr(policy, "phase") else None
+        if phase != last:
+            schedule.append((j, phase))
+            last = phase
         if j > 0 and policy.cycle_start[0]:
             found += 1
             if found == count:
-                return _sample(loop, start.next_decision + j, float(loop.t[0]), None)
-        loop.step(a, record_events=False)
+                out = _sample(loop, start.next_decision + j, float(loop.t[0]), None)
+                out.schedule = tuple(schedule)
+                return out
+        res = loop.step(a)
+        schedule.extend((j, e["type"], e.get("foot")) for e in res.events[0])
         if loop.failed[0]:
             return None
     return None
+
+
+#: The reason `return_map_jacobian` gives when a perturbed copy crosses a control-period
+#: switch of the return map (then a smaller step is tried).
+SWITCH = "control-period switch"
+#: Steps the Jacobian is retried with, down from the configured one, at a switch.
+MIN_EPS = 1e-8
 
 
 @dataclass
@@ -390,6 +411,12 @@ def return_map_jacobian(config: dict[str, Any], policy, start: SectionState, sec
             end = return_map(config, policy, start, section, count, loop=loop, start_state=state)
             if end is None:
                 return None, f"a perturbed copy failed (coordinate {i}, eps {eps:g})"
+            if section.kind == "cycle" and end.schedule != nominal.schedule:
+                # A sampled controller's map is piecewise smooth: this copy switched a phase, or
+                # had an event, in another control period (or another event): another smooth
+                # piece, with no derivative across.
+                return None, (f"{SWITCH}: a perturbed copy switches phases or has events in "
+                              f"other control periods (coordinate {i}, eps {eps:g})")
             k2, p = section_coordinates(geo, end.feet, end.q, end.qd, section.relabel)
             if k2 != key:
                 return None, f"a perturbed copy changed the mode ({key} → {k2})"
@@ -588,6 +615,10 @@ def analyze_gait(config: dict[str, Any], traj: Trajectory, policy, section: Sect
     if rep.found and stability:
         nominal = samples[len(samples) - 1 - rep.period]
         stab, why = return_map_jacobian(config, policy, nominal, section, rep.period, eps)
+        while stab is None and why.startswith(SWITCH) and eps / 10 >= MIN_EPS:
+            notes.append(f"at step {eps:g} {why[len(SWITCH) + 2:]}: step {eps / 10:g}")
+            eps /= 10
+            stab, why = return_map_jacobian(config, policy, nominal, section, rep.period, eps)
         if stab is None:
             notes.append(f"stability not computed: {why}")
         else:
@@ -597,7 +628,11 @@ def analyze_gait(config: dict[str, Any], traj: Trajectory, policy, section: Sect
             rep.fixed_point_residual = stab.fixed_point_residual
             # The return map carries the integrator's and event location's noise (~1e-8 per
             # period): the same differences at 10 eps show how far the multipliers trust it.
-            check, _ = return_map_jacobian(config, policy, nominal, section, rep.period, 10 * eps)
+            check, why_check = return_map_jacobian(config, policy, nominal, section, rep.period,
+                                                   10 * eps)
+            if check is None and why_check.startswith(SWITCH):
+                notes.append(f"max |λ| {rep.max_multiplier:.3f} at step {eps:g}; at {10 * eps:g} "
+                             f"the map is not smooth ({SWITCH})")
             if check is not None:
                 other = max(abs(m) for m in check.multipliers)
                 notes.append(f"max |λ| {rep.max_multiplier:.3f} at step {eps:g}, {other:.3f} at "
