@@ -13,13 +13,16 @@ from gymnasium.utils.env_checker import check_env
 import stepladder_env
 from stepladder_env.analysis import stepper as st
 from stepladder_env.stepper_env import STUCK, cycle_targets
-from training.closed_loop import ClosedLoop
+from training import config as config_mod
+from training.closed_loop import ClosedLoop, rollout
 from training.envs import make_vec_env, resolved_task_config
-from training.gait import Section, SectionState, return_map_jacobian
-from training.policies import CycleResidual, DecoratorStepper
+from training.gait import Section, SectionState, analyze_gait, return_map_jacobian
+from training.policies import CycleResidual, DecoratorStepper, load_policy
 
 ID = stepladder_env.STEPPER_ID
-GAIT = Path(__file__).resolve().parents[1] / "docs" / "results" / "decorator_gait.json"
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
+GAIT = RESULTS / "decorator_gait.json"
+PRETRAINED = RESULTS / "decorator"  # the main job's pretrained decorator policy
 
 
 class Linear:
@@ -173,3 +176,25 @@ def test_the_cycle_section_jacobian_is_the_periodic_gaits(which):
         assert top == pytest.approx(rec["open_loop"]["max_multiplier"], rel=1e-6)
     else:
         assert top < 0.01 and stab.stable
+
+
+def test_the_pretrained_decorator_policy_walks_a_stable_period_one_gait():
+    """The main job's pretrained decorator policy (PPO on StepladderStepper-v0), replayed at
+    the control rate from the evaluator's first noisy start: 100 s without a fall, walking by
+    MODEL.md §9 on a period-one gait at the cycle starts whose return map is stable (the
+    numbers of its evaluation record, docs/results/decorator/evaluation.json)."""
+    cfg = config_mod.load(PRETRAINED / "config.toml")
+    tc = json.loads((PRETRAINED / "task_config.json").read_text())
+    assert tc["decision"] == "cycle"
+    policy = load_policy(PRETRAINED, cfg, tc)
+    traj = rollout(tc, policy, 1, cfg.evaluate.steps, cfg.evaluate.seed)[0]
+    assert not traj.failed
+    rep = analyze_gait(tc, traj, policy, None, cfg.evaluate.period_max, cfg.evaluate.tol,
+                       cfg.evaluate.min_speed, cfg.evaluate.jacobian_eps)
+    record = json.loads((PRETRAINED / "evaluation.json").read_text())["ppo"]["gait"]
+    assert rep.section == "cycle starts" and rep.found and rep.period == record["period"]
+    # (torch's batched matmul rounds a batch of 4 observations differently from one: the
+    # policy's actions, and so the orbit, differ at the 1e-7 level from the record's run)
+    assert rep.stable and rep.max_multiplier == pytest.approx(record["max_multiplier"], abs=5e-3)
+    assert rep.walking.label == "walks"
+    assert min(rep.walking.air_share) >= 0.9
