@@ -28,7 +28,9 @@ multipliers are claimed for it: `report` gives the spread instead.
 
 The simulation is the task's: the same drive, control period and contact model, so the
 controller runs unchanged on ``gymnasium.make("StepladderDecorator-v1", theta3_max=...)``
-through :class:`training.policies.DecoratorStepper`.
+through :class:`training.policies.DecoratorStepper`. ``StepladderStepper-v0`` runs the same
+phases in the Rust core, one cycle per env step, the agent correcting the cycle's targets
+(TaskBatch ``decision="cycle"``, rust/task.rs `StepperConfig`; a test checks the two agree).
 """
 
 from __future__ import annotations
@@ -116,22 +118,6 @@ def next_phases(phase: np.ndarray, t_in: np.ndarray, off_a: np.ndarray, off_b: n
     nxt[(phase == 0) & (t_in > lift_timeout)] = 3
     nxt[(phase == 3) & (t_in > lift_timeout)] = 0
     return nxt
-
-
-def next_phase(phase: int, t_in: float, off_a: bool, off_b: bool, settle: tuple[float, float],
-               lift_timeout: float, at_rest: bool = True) -> int:
-    """`next_phases` for one walker (plain Python: the per-cycle env's inner loop)."""
-    if phase == 0:
-        return 3 if t_in > lift_timeout else (1 if off_b else 0)
-    if phase == 1:
-        return 2 if not off_b else 1
-    if phase == 2:
-        return 3 if t_in >= settle[0] - 1e-9 and at_rest else 2
-    if phase == 3:
-        return 0 if t_in > lift_timeout else (4 if off_a else 3)
-    if phase == 4:
-        return 5 if not off_a else 4
-    return 0 if t_in >= settle[1] - 1e-9 and at_rest else 5
 
 
 @dataclass
