@@ -198,3 +198,23 @@ def test_the_pretrained_decorator_policy_walks_a_stable_period_one_gait():
     assert rep.stable and rep.max_multiplier == pytest.approx(record["max_multiplier"], abs=5e-3)
     assert rep.walking.label == "walks"
     assert min(rep.walking.air_share) >= 0.9
+
+
+def test_the_side_by_side_picture_of_the_decorator_gaits(tmp_path):
+    """training.compare draws the four gaits from one noisy start: the hip pin does not move,
+    the leg-B gaits do, the PPO policy without a fall."""
+    from training.compare import plot
+
+    rows = plot(PRETRAINED, tmp_path / "gaits.png", seconds=20.0)
+    assert (tmp_path / "gaits.png").stat().st_size > 10_000
+    by = {r["panel"]: r for r in rows}
+    assert abs(by["periodic stepper, hip pin"]["distance"]) < 0.01
+    assert by["PPO per cycle, leg B"]["status"] == "ok"
+    assert by["PPO per cycle, leg B"]["distance"] > 1.0
+
+
+def test_the_comparison_needs_a_stepper_run():
+    from training.compare import main
+
+    with pytest.raises(SystemExit):
+        main([str(RESULTS / "impulse"), "--out", "/dev/null"])
