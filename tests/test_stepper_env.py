@@ -178,20 +178,21 @@ def test_the_cycle_section_jacobian_is_the_periodic_gaits(which):
         assert top < 0.01 and stab.stable
 
 
-def test_the_pretrained_decorator_policy_walks_a_stable_period_one_gait():
-    """The main job's pretrained decorator policy (PPO on StepladderStepper-v0), replayed at
-    the control rate from the evaluator's first noisy start: 100 s without a fall, walking by
-    MODEL.md §9 on a period-one gait at the cycle starts whose return map is stable (the
-    numbers of its evaluation record, docs/results/decorator/evaluation.json)."""
-    cfg = config_mod.load(PRETRAINED / "config.toml")
-    tc = json.loads((PRETRAINED / "task_config.json").read_text())
+@pytest.mark.parametrize("run", [PRETRAINED, RESULTS / "stepper_downhill"], ids=["flat", "downhill"])
+def test_the_pretrained_decorator_policy_walks_a_stable_period_one_gait(run):
+    """The main job's pretrained decorator policy (PPO on StepladderStepper-v0), and the one
+    trained 0.03 rad downhill, replayed at the control rate from the evaluator's first noisy
+    start: 100 s without a fall, walking by MODEL.md §9 on a period-one gait at the cycle
+    starts whose return map is stable (the numbers of its evaluation record)."""
+    cfg = config_mod.load(run / "config.toml")
+    tc = json.loads((run / "task_config.json").read_text())
     assert tc["decision"] == "cycle"
-    policy = load_policy(PRETRAINED, cfg, tc)
+    policy = load_policy(run, cfg, tc)
     traj = rollout(tc, policy, 1, cfg.evaluate.steps, cfg.evaluate.seed)[0]
     assert not traj.failed
     rep = analyze_gait(tc, traj, policy, None, cfg.evaluate.period_max, cfg.evaluate.tol,
                        cfg.evaluate.min_speed, cfg.evaluate.jacobian_eps)
-    record = json.loads((PRETRAINED / "evaluation.json").read_text())["ppo"]["gait"]
+    record = json.loads((run / "evaluation.json").read_text())["ppo"]["gait"]
     assert rep.section == "cycle starts" and rep.found and rep.period == record["period"]
     # (torch's batched matmul rounds a batch of 4 observations differently from one: the
     # policy's actions, and so the orbit, differ at the 1e-7 level from the record's run)
