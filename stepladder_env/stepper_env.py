@@ -108,11 +108,11 @@ class StepladderStepperEnv(StepladderDecoratorLegBEnv):
         "stance_half_angle": 0.35,
         "stepper": "periodic",
     }
-    metadata = {**StepladderDecoratorLegBEnv.metadata, "render_fps": 2}  # noqa: RUF012
 
     def __init__(self, *, render_mode: str | None = None, num_threads: int | None = None,
                  **options: Any) -> None:
         super().__init__(render_mode=render_mode, num_threads=num_threads, **options)
         #: The stepper the actions correct (resolved from the config).
         self.stepper = stepper_of(self.config["stepper"])
+        # A frame per cycle (about 2.6 s of walking): a video plays the cycles at 2 per second.
         self.metadata = {**self.metadata, "render_fps": 2.0}
