@@ -310,7 +310,7 @@ def main(argv: list[str] | None = None) -> None:
         "period": T,
         "start": {"feet": ["stick", "stick"], "mode": "DS", "q": q[0].tolist(),
                   "qd": qd[0].tolist(), "t0": 0.0},
-        "expected_advance_per_cycle": rp["advance_per_cycle"][-1],
+        "expected_advance_per_cycle": rp["advance_per_cycle"][0],  # the orbit's (no drift yet)
         "phases": one["phases"], "five_phase": one["five_phase"],
         "open_loop": {**opened, "replay": rp},
         "closed_loop": {**closed, "controller": stepper.to_dict()},
