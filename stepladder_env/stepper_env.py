@@ -37,15 +37,22 @@ def stepper_of(spec: str | dict[str, Any]):
     return named[spec]
 
 
-def cycle_targets(stepper, theta1: NDArray[Any], action: NDArray[Any], residual_max: float,
-                  theta3_max: float) -> NDArray[np.float64]:
-    """(N, 6) targets [rad] of cycles starting at openings θ1 (N,) under actions (N, 6):
-    the stepper's (its lift-B target with its cycle feedback) + residual_max · clip(a),
-    clipped to ±theta3_max."""
+def base_targets(stepper, theta1: NDArray[Any]) -> NDArray[np.float64]:
+    """(N, 6) the stepper's own targets [rad] of cycles starting at openings θ1 (N,): its
+    lift-B target with its cycle feedback (gain 0: none), the others as they are."""
     theta1 = np.atleast_1d(np.asarray(theta1, np.float64))
     base = np.tile(np.array(stepper.targets, float), (len(theta1), 1))
     base[:, 0] = stepper.lift_target(theta1)
-    a = np.clip(np.asarray(action, np.float64).reshape(len(theta1), 6), -1.0, 1.0)
+    return base
+
+
+def cycle_targets(stepper, theta1: NDArray[Any], action: NDArray[Any], residual_max: float,
+                  theta3_max: float) -> NDArray[np.float64]:
+    """(N, 6) targets [rad] of cycles starting at openings θ1 (N,) under actions (N, 6):
+    `base_targets` + residual_max · clip(a), clipped to ±theta3_max (rust/task.rs
+    `run_cycle` computes the same)."""
+    base = base_targets(stepper, theta1)
+    a = np.clip(np.asarray(action, np.float64).reshape(base.shape), -1.0, 1.0)
     return np.clip(base + residual_max * a, -theta3_max, theta3_max)
 
 

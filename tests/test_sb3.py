@@ -13,6 +13,20 @@ from stepladder_env.sb3 import StepladderVecEnv
 IDS = stepladder_env.ENV_IDS
 
 
+def lockstep(a, b, steps, seed):
+    """Steps two VecEnvs with the same uniform random actions; asserts equal observations,
+    rewards and dones; yields each step's (dones, infos of a, infos of b)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
+        action = rng.uniform(-1, 1, (a.num_envs, *a.action_space.shape)).astype(np.float32)
+        obs_a, rew_a, done_a, infos_a = a.step(action)
+        obs_b, rew_b, done_b, infos_b = b.step(action)
+        np.testing.assert_array_equal(obs_a, obs_b)
+        np.testing.assert_array_equal(rew_a, rew_b)
+        np.testing.assert_array_equal(done_a, done_b)
+        yield done_a, infos_a, infos_b
+
+
 @pytest.mark.parametrize("env_id", IDS)
 def test_matches_sb3_dummy_vec_env(env_id):
     """Same seeds, same actions: the batch and DummyVecEnv over gymnasium.make agree exactly,
@@ -22,15 +36,8 @@ def test_matches_sb3_dummy_vec_env(env_id):
     dummy = DummyVecEnv([lambda: gym.make(env_id, max_episode_steps=limit)] * 3)
     dummy.seed(21)
     np.testing.assert_array_equal(native.reset(), dummy.reset())
-    rng = np.random.default_rng(0)
     ended = 0
-    for _ in range(20):
-        action = rng.uniform(-1, 1, (3, *native.action_space.shape)).astype(np.float32)
-        obs_n, rew_n, done_n, infos_n = native.step(action)
-        obs_d, rew_d, done_d, infos_d = dummy.step(action)
-        np.testing.assert_array_equal(obs_n, obs_d)
-        np.testing.assert_array_equal(rew_n, rew_d)
-        np.testing.assert_array_equal(done_n, done_d)
+    for done_n, infos_n, infos_d in lockstep(native, dummy, 20, seed=0):
         for info_n, info_d in zip(infos_n, infos_d, strict=True):
             assert ("terminal_observation" in info_n) == ("terminal_observation" in info_d)
             if "terminal_observation" in info_d:
@@ -84,15 +91,8 @@ def test_lean_info_mode_keeps_what_sb3_reads(env_id):
     full = StepladderVecEnv(env_id, num_envs=4, seed=3, max_episode_steps=5)
     lean = StepladderVecEnv(env_id, num_envs=4, seed=3, max_episode_steps=5, info_mode="lean")
     np.testing.assert_array_equal(full.reset(), lean.reset())
-    rng = np.random.default_rng(1)
     ended = 0
-    for _ in range(12):
-        action = rng.uniform(-1, 1, (4, *full.action_space.shape)).astype(np.float32)
-        obs_f, rew_f, done_f, infos_f = full.step(action)
-        obs_l, rew_l, done_l, infos_l = lean.step(action)
-        np.testing.assert_array_equal(obs_f, obs_l)
-        np.testing.assert_array_equal(rew_f, rew_l)
-        np.testing.assert_array_equal(done_f, done_l)
+    for done_l, infos_f, infos_l in lockstep(full, lean, 12, seed=1):
         for i, (info_f, info_l) in enumerate(zip(infos_f, infos_l, strict=True)):
             if done_l[i]:
                 assert info_l.keys() == info_f.keys()

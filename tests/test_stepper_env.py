@@ -219,3 +219,9 @@ def test_the_comparison_needs_a_stepper_run():
 
     with pytest.raises(SystemExit):
         main([str(RESULTS / "impulse"), "--out", "/dev/null"])
+
+
+def test_the_cores_fallback_stepper_is_the_periodic_one():
+    """rust/task.rs `StepperConfig::default()` repeats `stepper.PERIODIC` for a TaskBatch
+    built without a `stepper`; the Python side always passes one. They must not drift."""
+    assert st.Stepper.from_dict(stepladder_env.TaskBatch.default_config()["stepper"]) == st.PERIODIC

@@ -45,8 +45,7 @@ def gaits(run_dir: Path) -> list[tuple[str, dict[str, Any], Any]]:
     task = json.loads((run_dir / "task_config.json").read_text())
     if task.get("decision") != "cycle":
         raise ValueError(f"{run_dir}: not a run on StepladderStepper-v0 (decision 'cycle')")
-    control = {k: v for k, v in task.items() if k not in ("decision", "stepper", "residual_max",
-                                                          "max_cycle_time")}
+    control = {**task, "decision": "clock"}  # the same loop, the controllers at the control rate
     hip = {**control, "decorator_mount": "hip"}
     dt, th = control["control_dt"], control["theta3_max"]
     return [

@@ -291,7 +291,6 @@ def return_map(config: dict[str, Any], policy, start: SectionState, section: Sec
     `count`-th section crossing; None when it fails first or never gets there."""
     loop = loop or ClosedLoop(config, 1)
     mode, q, qd = start_state if start_state is not None else (None, None, None)
-    config["control_dt"]
     # Pass 1: run the policy, record its actions and the crossing times.
     _restart(loop, start, mode, q, qd)
     actions: list[np.ndarray] = []

@@ -80,9 +80,9 @@ class DecoratorStepper:
 
     def cycle_targets(self, obs: np.ndarray) -> np.ndarray:
         """(m, 6) targets [rad] of cycles starting at observations `obs` (m, 14)."""
-        out = np.tile(np.asarray(self.stepper.targets, float), (len(obs), 1))
-        out[:, 0] = self.stepper.lift_target(obs[:, 0])  # the cycle feedback (gain 0: none)
-        return out
+        from stepladder_env.stepper_env import base_targets
+
+        return base_targets(self.stepper, obs[:, 0])
 
     def reset(self, obs: np.ndarray, mask: np.ndarray | None = None) -> None:
         """Starts rows (all, or those of `mask`) at phase 0 with a cycle from `obs`."""
