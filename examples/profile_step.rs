@@ -1,6 +1,7 @@
 //! Steps the benchmark's compass task (1024 envs, control_dt 0.02 s, 1 thread) a fixed number
 //! of times: a stable workload for `perf stat` / `perf record` while tuning the hot loop.
-//! `cargo run --release --example profile_step -- [steps] [task] [threads] [rtol] [envs]`,
+//! `cargo run --release --example profile_step -- [steps] [task] [threads] [rtol] [envs]`
+//! (rtol `dop853:1e-8`: DOP853 at that tolerance instead of DOPRI5; `1e-8:0.01`: h_max 0.01 s),
 //! task: compass | impulse | decorator | decorator_legb | training, or one of the registered
 //! ids' configs under uniform random actions over the whole action box (issue 18's operating
 //! point, resets included): compass_random | impulse_random | decorator_legb_random;
@@ -18,7 +19,18 @@ fn main() {
     let steps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1000);
     let task = args.get(2).map_or("compass", |s| s.as_str());
     let threads: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let rtol: f64 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1e-8);
+    // rtol, or `dop853:<rtol>` for DOP853 instead of DOPRI5.
+    let tol_arg = args.get(4).map_or("1e-8", |s| s.as_str());
+    let (dop853, tol_arg) = match tol_arg.strip_prefix("dop853:") {
+        Some(r) => (true, r),
+        None => (false, tol_arg),
+    };
+    // `<rtol>:<h_max>` sets h_max too (default 0.02 s).
+    let (tol_arg, h_max) = match tol_arg.split_once(':') {
+        Some((r, h)) => (r, h.parse().unwrap_or(0.02)),
+        None => (tol_arg, 0.02),
+    };
+    let rtol: f64 = tol_arg.parse().unwrap_or(1e-8);
     let legb = TaskConfig {
         params: Params::stepladder(),
         actuation: Actuation::Decorator,
@@ -65,10 +77,18 @@ fn main() {
         ),
     };
     let cfg = TaskConfig {
-        method: Method::Dopri5 {
-            rtol,
-            atol: 0.1 * rtol,
-            h_max: 0.02,
+        method: if dop853 {
+            Method::Dop853 {
+                rtol,
+                atol: 0.1 * rtol,
+                h_max,
+            }
+        } else {
+            Method::Dopri5 {
+                rtol,
+                atol: 0.1 * rtol,
+                h_max,
+            }
         },
         ..cfg
     };

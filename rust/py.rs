@@ -203,12 +203,18 @@ fn parse_method(
             step("h_max", h_max)?;
             Ok(Method::Dopri5 { rtol, atol, h_max })
         }
+        "dop853" => {
+            positive("rtol", rtol)?;
+            positive("atol", atol)?;
+            step("h_max", h_max)?;
+            Ok(Method::Dop853 { rtol, atol, h_max })
+        }
         "rk4" => {
             step("rk4_h", rk4_h)?;
             Ok(Method::Rk4 { h: rk4_h })
         }
         _ => Err(value_error(format!(
-            "`integrator` must be 'dopri5' or 'rk4', got {integrator:?}"
+            "`integrator` must be 'dopri5', 'dop853' or 'rk4', got {integrator:?}"
         ))),
     }
 }
@@ -971,11 +977,18 @@ fn parse_task_config(d: &Bound<'_, PyDict>) -> PyResult<TaskConfig> {
     };
     let feedforward = parse_feedforward(d)?;
     let (rtol, atol, h_max, rk4_h) = match def.method {
-        Method::Dopri5 { rtol, atol, h_max } => (rtol, atol, h_max, 0.005),
+        Method::Dopri5 { rtol, atol, h_max } | Method::Dop853 { rtol, atol, h_max } => {
+            (rtol, atol, h_max, 0.005)
+        }
         Method::Rk4 { h } => (1e-8, 1e-9, 0.02, h),
     };
+    let default_integrator = match def.method {
+        Method::Dopri5 { .. } => "dopri5",
+        Method::Dop853 { .. } => "dop853",
+        Method::Rk4 { .. } => "rk4",
+    };
     let method = parse_method(
-        &get_str(d, "integrator", "dopri5")?,
+        &get_str(d, "integrator", default_integrator)?,
         get_f64(d, "rtol", rtol)?,
         get_f64(d, "atol", atol)?,
         get_f64(d, "h_max", h_max)?,
@@ -1220,6 +1233,12 @@ fn config_dict<'py>(py: Python<'py>, c: &TaskConfig) -> PyResult<Bound<'py, PyDi
     match c.method {
         Method::Dopri5 { rtol, atol, h_max } => {
             d.set_item("integrator", "dopri5")?;
+            d.set_item("rtol", rtol)?;
+            d.set_item("atol", atol)?;
+            d.set_item("h_max", h_max)?;
+        }
+        Method::Dop853 { rtol, atol, h_max } => {
+            d.set_item("integrator", "dop853")?;
             d.set_item("rtol", rtol)?;
             d.set_item("atol", atol)?;
             d.set_item("h_max", h_max)?;

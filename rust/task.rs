@@ -391,7 +391,7 @@ impl TaskConfig {
             }
         }
         match self.method {
-            Method::Dopri5 { rtol, atol, h_max } => {
+            Method::Dopri5 { rtol, atol, h_max } | Method::Dop853 { rtol, atol, h_max } => {
                 positive("rtol", rtol)?;
                 positive("atol", atol)?;
                 positive("h_max", h_max)?;

@@ -286,13 +286,15 @@ def test_each_mount_matches_the_reference_in_every_contact_state(mount):
     assert len(flows_seen) >= 6, flows_seen
 
 
+@pytest.mark.parametrize("integrator", ["dopri5", "dop853"])
 @pytest.mark.parametrize("mount", MOUNTS)
-def test_touchdown_with_each_mount_matches_the_reference(mount):
+def test_touchdown_with_each_mount_matches_the_reference(mount, integrator):
     """Stance A, B swinging down onto the ground under a prescribed θ3(t), random parameters:
     the touchdown time (1e-8 s), the state there, the plastic map's impulses, q̇⁺, the drive's
     impulse Λ3 and work Λ3 (θ̇3 − (θ̇k⁻ + θ̇k⁺)/2), the kinetic energies, the feet's
     positions ``feet_s``, a consistent contact state after the impact, and the ledger across
-    it. ``zeno_speed=0``: the reference's complementarity knows no Zeno rest."""
+    it. ``zeno_speed=0``: the reference's complementarity knows no Zeno rest. With either
+    adaptive integrator (DOP853's event located on its 7th-order interpolant)."""
     rng = np.random.default_rng({"hip": 31, "leg_a": 32, "leg_b": 33}[mount])
     checked = 0
     for _ in range(8):
@@ -304,7 +306,7 @@ def test_touchdown_with_each_mount_matches_the_reference(mount):
         deco = (rng.uniform(-0.5, 0.5), rng.uniform(0.1, 0.5), rng.uniform(2.0, 8.0),
                 rng.uniform(0.0, 2 * np.pi))
         theta3 = fourier(*deco)
-        fast = simulator(p, decorator_mount=mount, zeno_speed=0.0, **TIGHT)
+        fast = simulator(p, decorator_mount=mount, zeno_speed=0.0, integrator=integrator, **TIGHT)
         fast.set_state(["A"], q[None], qd[None])
         set_fourier(fast, deco)
         q0, qd0 = fast.q[0].copy(), fast.qd[0].copy()

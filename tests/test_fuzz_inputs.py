@@ -222,6 +222,8 @@ BAD_CONFIGS = [
     ({"integrator": "rk4", "rk4_h": 0.0}, "rk4_h"),
     ({"integrator": "rk4", "rk4_h": 1e-300}, "rk4_h"),  # would never finish a step
     ({"h_max": 1e-300}, "h_max"),
+    ({"integrator": "dop853", "rtol": -1e-8}, "rtol"),
+    ({"integrator": "dop853", "h_max": 1e-300}, "h_max"),
     ({"control_dt": 1e300}, "control_dt"),  # one step would never end
     ({"max_events": 0}, "max_events"),
     ({"max_events": 2.5}, "max_events"),
@@ -626,7 +628,7 @@ CONFIG_KEYS = list(_core.TaskBatch.default_config())
         st.one_of(st.sampled_from(CONFIG_KEYS), st.text(max_size=6)),
         st.one_of(
             garbage_scalar,
-            st.sampled_from(["impulse", "decorator", "compass", "rk4", "stick"]),
+            st.sampled_from(["impulse", "decorator", "compass", "rk4", "dop853", "stick"]),
             st.dictionaries(st.sampled_from([*_core.PARAM_FIELDS, "zz"]), garbage_scalar, max_size=3),
         ),
         max_size=3,

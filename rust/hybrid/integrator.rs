@@ -3,6 +3,10 @@
 //! * [`Method::Dopri5`]: Dormand–Prince 5(4), adaptive step, Hairer's 4th-order continuous
 //!   extension (dense output) for event location. The default (see the work–precision
 //!   benchmark `benchmarks/work_precision.py` and README "Performance").
+//! * [`Method::Dop853`]: Dormand–Prince 8(5,3) (Hairer's DOP853), adaptive step, its
+//!   7th-order continuous extension computed only for steps that need it
+//!   ([`Integrator::complete_dense`]); for tight tolerances on smooth, fast flows
+//!   (`rust/hybrid/dop853.rs`).
 //! * [`Method::Rk4`]: classic fixed-step RK4 with a cubic Hermite interpolant; the hand-written
 //!   baseline the adaptive method is measured against.
 
@@ -16,6 +20,8 @@ pub enum Method {
     Dopri5 { rtol: f64, atol: f64, h_max: f64 },
     /// Fixed-step RK4 with step `h` [s].
     Rk4 { h: f64 },
+    /// Adaptive Dormand–Prince 8(5,3), the same tolerances as [`Method::Dopri5`].
+    Dop853 { rtol: f64, atol: f64, h_max: f64 },
 }
 
 /// The default, chosen by the work–precision benchmark (`python -m benchmarks.run`, section 2;
@@ -38,54 +44,7 @@ impl Default for Method {
     }
 }
 
-/// Dense output of one accepted step on [t0, t0 + h].
-#[derive(Clone, Copy, Debug)]
-pub struct Dense<const N: usize> {
-    pub t0: f64,
-    pub h: f64,
-    /// Dopri5: Hairer's rcont1..5. Rk4: y0, y1, h f0, h f1 (Hermite), last row unused.
-    c: [[f64; N]; 5],
-    hermite: bool,
-}
-
-impl<const N: usize> Default for Dense<N> {
-    fn default() -> Self {
-        Self {
-            t0: 0.0,
-            h: 0.0,
-            c: [[0.0; N]; 5],
-            hermite: false,
-        }
-    }
-}
-
-impl<const N: usize> Dense<N> {
-    /// x(t) on the step, t ∈ [t0, t0 + h].
-    pub fn eval(&self, t: f64) -> [f64; N] {
-        let s = (t - self.t0) / self.h;
-        let mut y = [0.0; N];
-        if self.hermite {
-            let (s2, s3) = (s * s, s * s * s);
-            let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
-            let h10 = s3 - 2.0 * s2 + s;
-            let h01 = -2.0 * s3 + 3.0 * s2;
-            let h11 = s3 - s2;
-            for i in 0..N {
-                y[i] = h00 * self.c[0][i]
-                    + h01 * self.c[1][i]
-                    + h10 * self.c[2][i]
-                    + h11 * self.c[3][i];
-            }
-        } else {
-            let s1 = 1.0 - s;
-            for i in 0..N {
-                let c = &self.c;
-                y[i] = c[0][i] + s * (c[1][i] + s1 * (c[2][i] + s * (c[3][i] + s1 * c[4][i])));
-            }
-        }
-        y
-    }
-}
+pub use super::dense::Dense;
 
 /// Why a step could not be taken.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -100,7 +59,7 @@ pub enum StepError {
 #[derive(Clone, Copy, Debug)]
 pub struct Integrator {
     pub method: Method,
-    h_next: f64,
+    pub(super) h_next: f64,
     /// Flow evaluations so far (for the benchmarks; counted per step attempt, so a flow
     /// failing mid-step counts the attempt's remaining stages too).
     pub evaluations: u64,
@@ -108,17 +67,17 @@ pub struct Integrator {
     /// the next step's first stage when that step starts exactly there (saves 1 of 7
     /// evaluations; bit-identical to recomputing, since the flow is a pure function of
     /// (t, x) until [`Integrator::invalidate`] says it changed).
-    fsal: Option<Fsal>,
+    pub(super) fsal: Option<Fsal>,
 }
 
 /// Largest state the FSAL cache holds.
-const FSAL_MAX: usize = 16;
+pub(super) const FSAL_MAX: usize = 16;
 
 #[derive(Clone, Copy, Debug)]
-struct Fsal {
-    t: f64,
-    x: [f64; FSAL_MAX],
-    k: [f64; FSAL_MAX],
+pub(super) struct Fsal {
+    pub(super) t: f64,
+    pub(super) x: [f64; FSAL_MAX],
+    pub(super) k: [f64; FSAL_MAX],
 }
 
 // Dormand–Prince 5(4) tableau.
@@ -167,7 +126,7 @@ const FAC_MAX: f64 = 5.0;
 /// control step of h_max took 1.6 steps, 11.4 flow evaluations, on average). Returns the
 /// step and its end time.
 #[inline(always)]
-fn landing(t: f64, h: f64, t_limit: f64) -> (f64, f64) {
+pub(super) fn landing(t: f64, h: f64, t_limit: f64) -> (f64, f64) {
     let remaining = t_limit - t;
     if h >= remaining * 0.9 {
         (remaining, t_limit)
@@ -188,7 +147,7 @@ fn combine<const N: usize>(x: &[f64; N], h: f64, terms: &[(f64, &[f64; N])]) -> 
 /// on already equal x's (they have k_j = 0; the DOPRI5 stages share one buffer: no copy of x
 /// per stage).
 #[inline(always)]
-fn combine_into<const N: usize>(
+pub(super) fn combine_into<const N: usize>(
     y: &mut [f64; N],
     x: &[f64; N],
     h: f64,
@@ -211,7 +170,7 @@ fn finite<const N: usize>(x: &[f64; N]) -> bool {
 impl Integrator {
     pub fn new(method: Method) -> Self {
         let h_next = match method {
-            Method::Dopri5 { h_max, .. } => h_max,
+            Method::Dopri5 { h_max, .. } | Method::Dop853 { h_max, .. } => h_max,
             Method::Rk4 { h } => h,
         };
         Self {
@@ -266,15 +225,17 @@ impl Integrator {
     /// its largest factor up to h_max, the last one landing on `t_limit`. Replaying them
     /// leaves the proposed step bit for bit where integrating would have; no flow evaluation.
     pub fn skip_rest(&mut self, t: f64, t_limit: f64) {
-        let Method::Dopri5 { h_max, .. } = self.method else {
-            return; // RK4 keeps no state between steps.
+        let (h_max, fac_max) = match self.method {
+            Method::Dopri5 { h_max, .. } => (h_max, FAC_MAX),
+            Method::Dop853 { h_max, .. } => (h_max, super::dop853::FAC_MAX),
+            Method::Rk4 { .. } => return, // RK4 keeps no state between steps.
         };
         let mut t = t;
         while t < t_limit {
             let (h, t1) = landing(t, self.h_next.min(h_max), t_limit);
             t = t1;
-            // err = 0 < 1e-4: the largest factor (see `step_dopri5`).
-            self.h_next = (h * FAC_MAX).min(h_max);
+            // err = 0: the largest factor (see `step_dopri5`, `step_dop853`).
+            self.h_next = (h * fac_max).min(h_max);
         }
     }
 
@@ -311,6 +272,15 @@ impl Integrator {
                     _ => self.step_dopri5::<N, N>(f, t, x, t_limit, tol, dense),
                 }
             }
+            Method::Dop853 { rtol, atol, h_max } => {
+                let tol = (rtol, atol, h_max);
+                match active.min(N) {
+                    0..=4 => self.step_dop853::<N, 4>(f, t, x, t_limit, tol, dense),
+                    5..=8 => self.step_dop853::<N, 8>(f, t, x, t_limit, tol, dense),
+                    9..=12 => self.step_dop853::<N, 12>(f, t, x, t_limit, tol, dense),
+                    _ => self.step_dop853::<N, N>(f, t, x, t_limit, tol, dense),
+                }
+            }
         }
     }
 
@@ -320,7 +290,7 @@ impl Integrator {
     /// Free of `self`: a counter bumped per evaluation was reloaded and stored around every
     /// flow call (62 instructions per compass control step); the steps count their attempts.
     #[inline(always)]
-    fn eval<const N: usize>(
+    pub(super) fn eval<const N: usize>(
         f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N], bool) -> bool,
         t: f64,
         x: &[f64; N],
@@ -370,7 +340,7 @@ impl Integrator {
             c[2][i] = h * k1[i];
             c[3][i] = h * f1[i];
         }
-        (dense.t0, dense.h, dense.hermite) = (t, h, true);
+        (dense.t0, dense.h, dense.rows, dense.pending) = (t, h, 0, false);
         Ok((t + h, y))
     }
 
@@ -462,7 +432,7 @@ impl Integrator {
                 self.h_next = (h * fac).min(h_max);
                 let c = &mut dense.c;
                 c[0] = *x;
-                for row in &mut c[1..] {
+                for row in &mut c[1..5] {
                     row[n..].fill(0.0);
                 }
                 for i in 0..n {
@@ -489,7 +459,7 @@ impl Integrator {
                     c.x[..N].copy_from_slice(&y);
                     c.k[..N].copy_from_slice(&k7);
                 }
-                (dense.t0, dense.h, dense.hermite) = (t, h, false);
+                (dense.t0, dense.h, dense.rows, dense.pending) = (t, h, 5, false);
                 return Ok((t1, y));
             }
             h *= fac.min(1.0);

@@ -6,6 +6,8 @@
 //! [`HybridSystem`]. [`simulate::advance`] integrates a flow, locates guard crossings by root
 //! finding on the step's dense-output interpolant, applies the jump and continues.
 
+pub mod dense;
+pub mod dop853;
 pub mod integrator;
 pub mod root;
 pub mod simulate;
@@ -115,6 +117,17 @@ pub trait HybridSystem<const N: usize> {
     /// there). The loop then skips the integration to the end of the call.
     fn active_len(&self, _mode: &Self::Mode, _t: f64, _x: &[f64; N]) -> usize {
         N
+    }
+
+    /// A total-variation quadrature (src, dst): x[dst] accumulates ∫|ẋ_src| dt, the total
+    /// variation of x[src], which the loop takes from each step's interpolant (its extrema
+    /// between the ends, see [`dense::Dense::variation`]); the flow writes ẋ_dst = 0, and
+    /// nothing else may read x[dst] (it does not enter the flow or the guards). Integrated as
+    /// ∫|ẋ_src| instead, its integrand kinks wherever ẋ_src changes sign: the error test then
+    /// rejects steps around every kink and still leaves a kink-sized quadrature error.
+    /// Default: none.
+    fn variation(&self) -> Option<(usize, usize)> {
+        None
     }
 
     /// The guards active in `mode`.

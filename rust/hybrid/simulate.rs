@@ -154,7 +154,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
             }
             ok
         };
-        let (t1, x1) = match integ.step(&mut flow, z.t, &z.x, t_end, &mut dense, active) {
+        let (t1, mut x1) = match integ.step(&mut flow, z.t, &z.x, t_end, &mut dense, active) {
             Ok(s) => s,
             Err(e) => return Stop::Numerical(e),
         };
@@ -168,6 +168,36 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
         sys.guard_values(&z.mode, &guards, t1, &x1, aux, &mut g1[..n]);
         if g1[..n].iter().any(|v| v.is_nan()) {
             return Stop::Numerical(StepError::FlowFailed);
+        }
+        // A DOP853 step's interpolant is computed only when read: for a guard that changed
+        // sign, or a variation whose integrand may have.
+        let crossing = (0..n).any(|i| g0[i] > 0.0 && g1[i] <= 0.0);
+        let variation = sys.variation().filter(|(src, _)| *src < active);
+        let kinked = variation.is_some_and(|(src, _)| !dense.monotone_by_stages(src));
+        if (crossing || kinked) && !dense.is_complete() {
+            let mut plain =
+                |t: f64, x: &[f64; N], dx: &mut [f64; N], _: bool| sys.flow(&mode, t, x, dx);
+            if let Err(e) = integ.complete_dense(&mut plain, &mut dense) {
+                return Stop::Numerical(e);
+            }
+        }
+        // The total-variation quadrature (`HybridSystem::variation`) of a moving component:
+        // over a step whose stages keep one sign, |Δx_src|; else from the interpolant.
+        let (t0, x0) = (z.t, z.x);
+        let add_variation = |t: f64, x: &mut [f64; N]| {
+            if let Some((src, dst)) = variation {
+                x[dst] = x0[dst]
+                    + if dense.is_complete() {
+                        dense.variation(src, t0, x0[src], t, x[src])
+                    } else {
+                        (x[src] - x0[src]).abs()
+                    };
+            }
+        };
+        if variation.is_some() {
+            add_variation(t1, &mut x1);
+            // x[dst] is read by neither the flow nor the guards: the last stage still holds.
+            integ.rebase(t1, &x1);
         }
         // Earliest crossing s_i: (+) → (≤ 0) on [t_lo, t1]. A rejected crossing (Jump::Ignore)
         // restarts the search just after it, so one step may hold several candidates.
@@ -187,7 +217,13 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
                 }
             }
             let Some((tc, i)) = best else { break 'search };
-            let xc = if tc >= t1 { x1 } else { dense.eval(tc) };
+            let xc = if tc >= t1 {
+                x1
+            } else {
+                let mut xc = dense.eval(tc);
+                add_variation(tc, &mut xc);
+                xc
+            };
             match sys.jump(&z.mode, guards.get(i), tc, &xc) {
                 Jump::Ignore => {
                     t_lo = tc;

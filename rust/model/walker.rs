@@ -1170,7 +1170,8 @@ impl HybridSystem<NX> for Walker {
             _ => q3 * (x[IX_TH3D] - self.reaction_rate(x)),
         };
         dx[IX_W_DRIVE] = power;
-        dx[IX_W_DRIVE_ABS] = power.abs();
+        // ∫|Q3 w3| dt is the total variation of x[IX_W_DRIVE] (`variation`), not integrated.
+        dx[IX_W_DRIVE_ABS] = 0.0;
         let mut friction = 0.0;
         for k in 0..2 {
             if let Contact::Slide(_) = mode.feet[k] {
@@ -1208,6 +1209,11 @@ impl HybridSystem<NX> for Walker {
         } else {
             IX_W_FRICTION
         }
+    }
+
+    /// The gross drive work ∫|Q3 w3| dt = the total variation of the signed drive work.
+    fn variation(&self) -> Option<(usize, usize)> {
+        Some((IX_W_DRIVE, IX_W_DRIVE_ABS))
     }
 
     fn guards(&self, mode: &Mode) -> GuardSet<GuardId> {

@@ -192,3 +192,125 @@ fn every_mount_is_the_4dof_model_without_a_decorator() {
         }
     }
 }
+
+/// The first episodes of the leg-B decorator task under uniform random targets (±`amp` of
+/// θ3_max every 0.05 s, 128 envs × 100 steps): (energy cost, θ1, steps) per env, and the flow
+/// evaluations of the whole run.
+fn decorator_episodes(method: Method, amp: f64) -> (Vec<(f64, f64, usize)>, u64) {
+    use stepladder_env::batch::TaskBatch;
+    use stepladder_env::model::params::Params;
+    use stepladder_env::model::walker::ModelOptions;
+    use stepladder_env::rng::Rng;
+    use stepladder_env::task::{Actuation, StepOut, TaskConfig, OBS_DIM};
+    let cfg = TaskConfig {
+        params: Params::stepladder(),
+        actuation: Actuation::Decorator,
+        method,
+        model: ModelOptions {
+            mount: DecoratorMount::LegB,
+            ..ModelOptions::default()
+        },
+        ..TaskConfig::default()
+    };
+    let n = 128;
+    let mut b = TaskBatch::new(cfg, n, 0, Some(1)).unwrap();
+    let mut actions = vec![0.0; n];
+    let mut obs = vec![0.0f32; n * OBS_DIM];
+    let mut out = vec![StepOut::default(); n];
+    let mut rng = Rng::new(1);
+    let mut first = vec![(0.0, 0.0, 0usize); n];
+    let mut ended = vec![false; n];
+    let mut evaluations = 0;
+    for _ in 0..100 {
+        for a in actions.iter_mut() {
+            *a = amp * rng.symmetric();
+        }
+        let before: u64 = b.envs.iter().map(|e| e.sim.integrator.evaluations).sum();
+        b.step(&actions, &mut obs, &mut out);
+        evaluations += b
+            .envs
+            .iter()
+            .map(|e| e.sim.integrator.evaluations)
+            .sum::<u64>()
+            - before;
+        for i in 0..n {
+            ended[i] |= out[i].terminated;
+            if !ended[i] {
+                first[i].0 += out[i].energy_step;
+                first[i].1 = out[i].q[2];
+                first[i].2 += 1;
+            }
+        }
+        b.reset_terminated(&out, &mut obs);
+    }
+    (first, evaluations)
+}
+
+/// Worst relative energy-cost and absolute θ1 differences over the episodes that lasted as
+/// long in both runs and more than `min_steps` steps, and how many there were.
+fn compare(
+    a: &[(f64, f64, usize)],
+    r: &[(f64, f64, usize)],
+    min_steps: usize,
+) -> (usize, f64, f64) {
+    let (mut compared, mut energy, mut angle) = (0, 0.0f64, 0.0f64);
+    for (a, r) in a.iter().zip(r) {
+        if a.2 == r.2 && r.2 > min_steps {
+            compared += 1;
+            energy = energy.max((a.0 - r.0).abs() / r.0);
+            angle = angle.max((a.1 - r.1).abs());
+        }
+    }
+    (compared, energy, angle)
+}
+
+const TIGHT: Method = Method::Dopri5 {
+    rtol: 1e-12,
+    atol: 1e-13,
+    h_max: 0.02,
+};
+
+/// The gross drive work ∫|Q3 w3| dt (the decorator task's energy cost) is the total variation
+/// of the signed work (`HybridSystem::variation`), not an integral with a kink at every sign
+/// change of the power. On the leg-B decorator task under random targets (±0.24 rad) its sums
+/// per episode agree with rtol 1e-12 to 9e-8 at the default tolerance (integrated with the
+/// kinks: 2.8e-5 on 64 of these envs), and the trajectories to 8e-9 rad.
+#[test]
+fn gross_drive_work_is_accurate_through_its_kinks() {
+    let (tight, _) = decorator_episodes(TIGHT, 0.2);
+    let (default, _) = decorator_episodes(Method::default(), 0.2);
+    let (compared, energy, angle) = compare(&default, &tight, 10);
+    println!("{compared} episodes: energy cost {energy:.2e} (relative), θ1 {angle:.2e} rad");
+    assert!(compared >= 30, "{compared}");
+    assert!(energy < 1e-6, "{energy:e}");
+    assert!(angle < 1e-7, "{angle:e}");
+}
+
+/// DOP853 at the default tolerances on the decorator task under large random targets
+/// (±0.6 rad, where the drive's transients set the step; episodes longer than 0.1 s): as accurate as DOPRI5 against
+/// rtol 1e-12 (within 3× of its errors), in ≥ 30 % fewer flow evaluations (measured 47 %).
+#[test]
+fn dop853_matches_the_reference_in_fewer_evaluations() {
+    let (tight, _) = decorator_episodes(TIGHT, 0.5);
+    let (dopri5, e5) = decorator_episodes(Method::default(), 0.5);
+    let (dop853, e8) = decorator_episodes(
+        Method::Dop853 {
+            rtol: 1e-8,
+            atol: 1e-9,
+            h_max: 0.02,
+        },
+        0.5,
+    );
+    let (n5, energy5, angle5) = compare(&dopri5, &tight, 2);
+    let (n8, energy8, angle8) = compare(&dop853, &tight, 2);
+    println!(
+        "DOPRI5: {n5} episodes, energy {energy5:.2e}, θ1 {angle5:.2e}, {e5} evaluations; \
+         DOP853: {n8} episodes, energy {energy8:.2e}, θ1 {angle8:.2e}, {e8} evaluations"
+    );
+    assert!(n8 >= 20 && n8 == n5, "{n8} vs {n5}");
+    // Both err alike where an episode is sensitive (one branch of a grazing contact, measured:
+    // energy 3.6e-6 / 6.6e-6, θ1 1.9e-7 for both).
+    assert!(energy8 < 3.0 * energy5 + 1e-9, "{energy8:e} vs {energy5:e}");
+    assert!(angle8 < 3.0 * angle5 + 1e-12, "{angle8:e} vs {angle5:e}");
+    assert!((e8 as f64) < 0.7 * e5 as f64, "{e8} vs {e5}");
+}
