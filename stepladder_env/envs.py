@@ -341,7 +341,7 @@ _COMMON_DOC = """
     | `w_fall` | 1.0 | – | penalty of a failure |
     | `w_alive` | 0.0 | – | bonus per step survived |
     | `fall_height` | 0.4 | – | `fall` when the hip is below this fraction of l |
-    | `integrator` | "dopri5" | – | "dopri5" or "dop853" (adaptive, `rtol`, `atol`, `h_max`), "rk4" (`rk4_h`) |
+    | `integrator` | "dopri5" | – | "dopri5", "dop853" (adaptive: `rtol`, `atol`, `h_max`), "rk4" (`rk4_h`) |
     | `rtol`, `atol` | 1e-8, 1e-9 | – | DOPRI5 / DOP853 tolerances |
     | `h_max` | 0.02 | s | DOPRI5 / DOP853 largest step |
     | `max_events` | 64 | – | events allowed per control step (then `event_cap`) |
