@@ -19,16 +19,18 @@ from typing import Any
 
 import numpy as np
 
-#: Task label, registered id. The first is the reference every ratio is taken against.
-TASKS = {
-    "compass": "CompassGait-v0",
-    "impulse": "StepladderImpulse-v0",
-    "decorator_hip": "StepladderDecorator-v0",
-    "decorator_leg_b": "StepladderDecorator-v1",
+#: Task label: registered id and env options. The first is the reference every ratio is
+#: taken against. The last is the leg-B decorator task with the opt-in DOP853 integrator.
+TASKS: dict[str, tuple[str, dict[str, Any]]] = {
+    "compass": ("CompassGait-v0", {}),
+    "impulse": ("StepladderImpulse-v0", {}),
+    "decorator_hip": ("StepladderDecorator-v0", {}),
+    "decorator_leg_b": ("StepladderDecorator-v1", {}),
+    "decorator_leg_b_dop853": ("StepladderDecorator-v1", {"integrator": "dop853"}),
 }
 
 #: The issue's targets: the task's cost per env-step at most this multiple of the compass's.
-TARGETS = {"impulse": 1.5, "decorator_leg_b": 2.0}
+TARGETS = {"impulse": 1.5, "decorator_leg_b": 2.0, "decorator_leg_b_dop853": 2.0}
 
 
 def measure(num_envs: int = 1024, threads: int = 2, rounds: int = 9, steps: int = 10,
@@ -44,9 +46,9 @@ def measure(num_envs: int = 1024, threads: int = 2, rounds: int = 9, steps: int 
     envs = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # make_vec's deprecation note on the -v0 decorator id
-        for label, env_id in TASKS.items():
+        for label, (env_id, options) in TASKS.items():
             env = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
-                               num_threads=threads)
+                               num_threads=threads, **options)
             env.reset(seed=seed)
             envs[label] = env
     rng = np.random.default_rng(seed)
@@ -73,11 +75,12 @@ def measure(num_envs: int = 1024, threads: int = 2, rounds: int = 9, steps: int 
         env.close()
     ref = np.array(per_round["compass"])
     rows = []
-    for label, env_id in TASKS.items():
+    for label, (env_id, options) in TASKS.items():
         cost = np.array(per_round[label])
         ratios = cost / ref
         rows.append({
-            "section": "ratios", "task": label, "env_id": env_id, "path": "make_vec",
+            "section": "ratios", "task": label, "env_id": env_id,
+            "options": " ".join(f"{k}={v}" for k, v in options.items()), "path": "make_vec",
             "num_envs": num_envs, "threads": threads, "rounds": rounds, "steps_per_round": steps,
             "ns_per_env_step": float(np.median(cost) * 1e9),
             "ratio_median": float(np.median(ratios)), "ratio_min": float(ratios.min()),
@@ -95,7 +98,8 @@ def table(rows: list[dict[str, Any]], fmt) -> str:
         target = r.get("target_ratio")
         met = "–" if target is None else ("yes" if r["ratio_max"] <= target else
                                           "median only" if r["ratio_median"] <= target else "no")
-        body.append([r["env_id"], fmt(r["ns_per_env_step"]),
+        name = r["env_id"] + (f' ({r["options"]})' if r.get("options") else "")
+        body.append([name, fmt(r["ns_per_env_step"]),
                      f'{r["ratio_median"]:.2f} ({r["ratio_min"]:.2f}–{r["ratio_max"]:.2f})',
                      "–" if target is None else f"≤ {target:g}", met,
                      fmt(r["overhead_in_call"]), fmt(r["reset_rate"])])

@@ -131,9 +131,24 @@ impl TaskBatch {
     /// One control step of every env: actions (N × act_dim, row-major) in, observations
     /// (N × obs_dim) and per-env step outputs out.
     pub fn step(&mut self, actions: &[f64], obs: &mut [f32], out: &mut [StepOut]) {
+        self.step_or_reset(actions, None, obs, out);
+    }
+
+    /// [`TaskBatch::step`], except that the envs flagged in `reset` are reset instead (their
+    /// actions ignored; [`TaskEnv::reset_observe`]), on the same worker threads: a vector
+    /// env's next-step autoreset in one call. Bit for bit the step, then
+    /// [`TaskBatch::reset`] of those envs (a step from an ended episode changes nothing the
+    /// reset keeps).
+    pub fn step_or_reset(
+        &mut self,
+        actions: &[f64],
+        reset: Option<&[bool]>,
+        obs: &mut [f32],
+        out: &mut [StepOut],
+    ) {
         let act_dim = self.cfg.act_dim();
         let od = self.cfg.obs_dim();
-        let cfg = &self.cfg;
+        let (cfg, start) = (&self.cfg, self.compass_start);
         let n = self.envs.len();
         let (envs, obs, out) = (
             Shared::new(&mut self.envs),
@@ -152,8 +167,12 @@ impl TaskBatch {
             };
             let acts = &actions[r.start * act_dim..r.end * act_dim];
             for (k, env) in envs.iter_mut().enumerate() {
-                let act = &acts[k * act_dim..(k + 1) * act_dim];
-                outs[k] = env.step_observe(cfg, act, &mut obs[k * od..(k + 1) * od]);
+                let row = &mut obs[k * od..(k + 1) * od];
+                outs[k] = if reset.is_some_and(|m| m[r.start + k]) {
+                    env.reset_observe(cfg, start, row)
+                } else {
+                    env.step_observe(cfg, &acts[k * act_dim..(k + 1) * act_dim], row)
+                };
             }
         });
     }

@@ -170,6 +170,40 @@ fn parse_friction(s: &str) -> PyResult<FrictionPolicy> {
     }
 }
 
+/// An optional (n,) boolean mask argument: a numpy bool array is read in place; anything
+/// else goes through `numpy.asarray` and must come out boolean and 1-D.
+fn bool_mask(
+    py: Python<'_>,
+    mask: Option<&Bound<'_, PyAny>>,
+    n: usize,
+    name: &str,
+) -> PyResult<Option<Vec<bool>>> {
+    let Some(m) = mask.filter(|m| !m.is_none()) else {
+        return Ok(None);
+    };
+    let v: Vec<bool> = if let Ok(a) = m.cast::<numpy::PyArray1<bool>>() {
+        a.readonly().as_array().to_vec()
+    } else {
+        let arr = py.import("numpy")?.call_method1("asarray", (m,))?;
+        let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+        if kind != "b" {
+            return Err(PyTypeError::new_err(format!(
+                "`{name}` must be a boolean array"
+            )));
+        }
+        arr.call_method0("tolist")?
+            .extract()
+            .map_err(|_| value_error(format!("`{name}` must be 1-D")))?
+    };
+    if v.len() != n {
+        return Err(value_error(format!(
+            "`{name}` must have {n} entries, got {}",
+            v.len()
+        )));
+    }
+    Ok(Some(v))
+}
+
 fn parse_method(
     integrator: &str,
     rtol: f64,
@@ -1506,29 +1540,7 @@ impl PyTaskBatch {
                 )
             }
         };
-        let mask: Option<Vec<bool>> = match mask {
-            None => None,
-            Some(m) if m.is_none() => None,
-            Some(m) => {
-                let np = py.import("numpy")?;
-                let arr = np.call_method1("asarray", (m,))?;
-                let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
-                if kind != "b" {
-                    return Err(PyTypeError::new_err("`mask` must be a boolean array"));
-                }
-                let v: Vec<bool> = arr
-                    .call_method0("tolist")?
-                    .extract()
-                    .map_err(|_| value_error("`mask` must be 1-D"))?;
-                if v.len() != n {
-                    return Err(value_error(format!(
-                        "`mask` must have {n} entries, got {}",
-                        v.len()
-                    )));
-                }
-                Some(v)
-            }
-        };
+        let mask = bool_mask(py, mask, n, "mask")?;
         let (batch, obs) = (&mut self.batch, &mut self.obs);
         py.detach(|| batch.reset(seeds.as_deref(), mask.as_deref(), obs));
         Ok(
@@ -1538,12 +1550,16 @@ impl PyTaskBatch {
         )
     }
 
-    /// One control step of every env. Actions (N, act_dim) are clipped to [−1, 1].
+    /// One control step of every env. Actions (N, act_dim) are clipped to [−1, 1]. `reset`:
+    /// (N,) bool, the envs to reset instead of stepping (a vector env's next-step autoreset in
+    /// the same call; their actions are ignored, their outputs are the fresh state's).
     #[allow(clippy::type_complexity)]
+    #[pyo3(signature = (actions, reset=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
+        reset: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(
         Bound<'py, numpy::PyArray2<f32>>,
         Bound<'py, numpy::PyArray1<f64>>,
@@ -1553,9 +1569,10 @@ impl PyTaskBatch {
         let n = self.batch.num_envs();
         let act_dim = self.batch.cfg.act_dim();
         let (acts, _) = f64_array(actions, "actions", &[Some(n), Some(act_dim)])?;
+        let reset = bool_mask(py, reset, n, "reset")?;
         let (batch, obs, out) = (&mut self.batch, &mut self.obs, &mut self.out);
         let t0 = std::time::Instant::now();
-        py.detach(|| batch.step(&acts, obs, out));
+        py.detach(|| batch.step_or_reset(&acts, reset.as_deref(), obs, out));
         self.step_seconds += t0.elapsed().as_secs_f64();
         let o = &self.out;
         let col = |f: &dyn Fn(&StepOut) -> f64| Array1::from_iter(o.iter().map(f)).into_pyarray(py);

@@ -720,6 +720,27 @@ impl TaskEnv {
         out
     }
 
+    /// [`TaskEnv::reset`] (from the env's own random stream) and its observation, in place of
+    /// a step: what a vector env's autoreset does in the step after an episode ended. The
+    /// output is the fresh state's (no reward, not terminated).
+    pub fn reset_observe(
+        &mut self,
+        cfg: &TaskConfig,
+        compass_start: Option<Vector4<f64>>,
+        obs: &mut [f32],
+    ) -> StepOut {
+        self.reset(cfg, compass_start, None);
+        self.observe(obs);
+        StepOut {
+            t: self.sim.z.t,
+            q: self.sim.q().into(),
+            qd: self.sim.qd().into(),
+            feet: self.sim.z.mode.feet.map(Contact::code),
+            support: support_code(self.sim.z.mode.feet),
+            ..StepOut::default()
+        }
+    }
+
     /// One cycle of the stepper with its targets corrected by `a` (clipped to [−1, 1]).
     fn run_cycle(&mut self, cfg: &TaskConfig, a: &[f64; 6]) {
         let st = &cfg.stepper;

@@ -180,23 +180,21 @@ class StepladderVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], ND
     ) -> tuple[
         NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
     ]:
-        """Steps all envs in one Rust call (actions (N, act_dim), clipped to [−1, 1])."""
-        obs, reward, terminated, info = self._batch.step(actions)
+        """Steps all envs in one Rust call (actions (N, act_dim), clipped to [−1, 1]); with the
+        next-step autoreset, the envs that ended last call are reset in that same call."""
+        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
+        reset_now = self._autoreset if next_step else np.zeros(self.num_envs, dtype=np.bool_)
+        obs, reward, terminated, info = self._batch.step(actions, reset_now if reset_now.any() else None)
         self._elapsed += 1
         if self.max_episode_steps is None:
             truncated = np.zeros(self.num_envs, dtype=np.bool_)
         else:
             # As gymnasium's TimeLimit: both flags may be set on the limit's step.
             truncated = self._elapsed >= self.max_episode_steps
-        # Envs reset in this call: their info entries belong to the episode that ended.
-        reset_now = np.zeros(self.num_envs, dtype=np.bool_)
-
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            # Envs that ended last call start anew: their action is ignored (the batch has
-            # stepped them from their final state; that step is discarded).
-            reset_now = self._autoreset
+        if next_step:
+            # Envs that ended last call started anew in the batch call (their action ignored);
+            # their info entries are masked out.
             if reset_now.any():
-                obs[reset_now] = self._batch.reset(None, reset_now)[reset_now]
                 reward[reset_now] = 0.0
                 terminated[reset_now] = False
                 truncated[reset_now] = False
@@ -204,6 +202,7 @@ class StepladderVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], ND
             self._autoreset = terminated | truncated
             out_info = self._with_masks(info, ~reset_now)
         elif self.autoreset_mode == AutoresetMode.SAME_STEP:
+            # Envs reset in this call: their info entries belong to the episode that ended.
             reset_now = terminated | truncated
             out_info = self._with_masks(info, ~reset_now)
             if reset_now.any():

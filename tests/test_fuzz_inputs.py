@@ -639,8 +639,9 @@ def test_fuzz_task_config(config: dict[str, Any]) -> None:
         b = _core.TaskBatch(config, 1, 0, 1)
     except ERRORS as e:
         msg = str(e)
+        nested = [k for v in config.values() if isinstance(v, dict) for k in v]
         assert (
-            any(f"`{k}`" in msg or repr(k) in msg for k in config)
+            any(f"`{k}`" in msg or repr(k) in msg for k in [*config, *nested])
             or "params" in msg
             or any(f"`{f}`" in msg for f in _core.PARAM_FIELDS)
         ), f"{config!r} -> {msg}"
