@@ -13,7 +13,7 @@ pub const MAX_ROWS: usize = 8;
 pub const STAGES: usize = 16;
 
 /// Dense output of one accepted step on [t0, t0 + h].
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Dense<const N: usize> {
     pub t0: f64,
     pub h: f64,
@@ -23,8 +23,10 @@ pub struct Dense<const N: usize> {
     pub(super) rows: usize,
     /// DOP853: rows 4–7 wait for the three extra stages ([`Dense::is_complete`]).
     pub(super) pending: bool,
-    /// DOP853: the step's stages k_0..k_12 (k_12 at the end) and, once completed, k_13..k_15.
-    pub(super) k: [[f64; N]; STAGES],
+    /// DOP853: the step's stages k_0..k_12 (k_12 at the end) and, once completed, k_13..k_15
+    /// (allocated by the first DOP853 step: zeroing them for every DOPRI5 control step cost
+    /// the compass task 1 % of its instructions).
+    pub(super) k: Option<Box<[[f64; N]; STAGES]>>,
 }
 
 impl<const N: usize> Default for Dense<N> {
@@ -35,7 +37,7 @@ impl<const N: usize> Default for Dense<N> {
             c: [[0.0; N]; MAX_ROWS],
             rows: 5,
             pending: false,
-            k: [[0.0; N]; STAGES],
+            k: None,
         }
     }
 }
@@ -154,6 +156,10 @@ impl<const N: usize> Dense<N> {
     pub fn variation(&self, i: usize, ta: f64, xa: f64, tb: f64, xb: f64) -> f64 {
         const GRID: usize = 8;
         let m = self.monomials(i);
+        if m[1..].iter().all(|c| *c == 0.0) {
+            // A constant interpolant (a still decorator's work): nothing to search.
+            return (xb - xa).abs();
+        }
         // The derivative's coefficients (degree ≤ 6).
         let dm: [f64; MAX_ROWS - 1] = std::array::from_fn(|p| (p + 1) as f64 * m[p + 1]);
         let degree = if self.rows == 8 { MAX_ROWS - 1 } else { 4 };
@@ -196,10 +202,10 @@ impl<const N: usize> Dense<N> {
     /// one strict sign at all 13 stages (then its variation over the step is |Δx_i| without
     /// the interpolant). `false` for every other step.
     pub fn monotone_by_stages(&self, i: usize) -> bool {
-        if !self.pending {
+        let Some(k) = self.k.as_ref().filter(|_| self.pending) else {
             return false;
-        }
-        let (pos, neg) = self.k[..13]
+        };
+        let (pos, neg) = k[..13]
             .iter()
             .fold((true, true), |(p, n), k| (p && k[i] > 0.0, n && k[i] < 0.0));
         pos || neg

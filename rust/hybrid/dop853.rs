@@ -494,7 +494,7 @@ impl Integrator {
             }
         };
         let h_min = 1e-14 * (1.0 + t.abs());
-        let k = &mut dense.k;
+        let k = &mut **dense.k.get_or_insert_with(|| Box::new([[0.0; N]; STAGES]));
         let cached = self
             .fsal
             .as_ref()
@@ -619,12 +619,15 @@ impl Integrator {
             return Ok(());
         }
         let (t, h, x) = (dense.t0, dense.h, dense.c[0]);
+        let k = dense
+            .k
+            .as_mut()
+            .expect("a pending interpolant keeps its stages");
         self.evaluations += 3;
         for st in 13..STAGES {
-            let ys = stage_state(&x, h, &dense.k, st, N);
-            dense.k[st] = Self::eval(f, t + C[st] * h, &ys, false)?;
+            let ys = stage_state(&x, h, k, st, N);
+            k[st] = Self::eval(f, t + C[st] * h, &ys, false)?;
         }
-        let k = &dense.k;
         for r in 0..4 {
             for i in 0..N {
                 let mut v = 0.0;

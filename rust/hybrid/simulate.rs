@@ -171,10 +171,11 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
         }
         // A DOP853 step's interpolant is computed only when read: for a guard that changed
         // sign, or a variation whose integrand may have.
-        let crossing = (0..n).any(|i| g0[i] > 0.0 && g1[i] <= 0.0);
         let variation = sys.variation().filter(|(src, _)| *src < active);
-        let kinked = variation.is_some_and(|(src, _)| !dense.monotone_by_stages(src));
-        if (crossing || kinked) && !dense.is_complete() {
+        if !dense.is_complete()
+            && ((0..n).any(|i| g0[i] > 0.0 && g1[i] <= 0.0)
+                || variation.is_some_and(|(src, _)| !dense.monotone_by_stages(src)))
+        {
             let mut plain =
                 |t: f64, x: &[f64; N], dx: &mut [f64; N], _: bool| sys.flow(&mode, t, x, dx);
             if let Err(e) = integ.complete_dense(&mut plain, &mut dense) {
@@ -183,14 +184,16 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
         }
         // The total-variation quadrature (`HybridSystem::variation`) of a moving component:
         // over a step whose stages keep one sign, |Δx_src|; else from the interpolant.
-        let (t0, x0) = (z.t, z.x);
+        // (The start's two entries only: copying the whole start state cost the tasks without
+        // a variation 1 % of their instructions.)
+        let start = variation.map(|(src, dst)| (z.t, z.x[src], z.x[dst]));
         let add_variation = |t: f64, x: &mut [f64; N]| {
-            if let Some((src, dst)) = variation {
-                x[dst] = x0[dst]
+            if let (Some((src, dst)), Some((t0, x0_src, x0_dst))) = (variation, start) {
+                x[dst] = x0_dst
                     + if dense.is_complete() {
-                        dense.variation(src, t0, x0[src], t, x[src])
+                        dense.variation(src, t0, x0_src, t, x[src])
                     } else {
-                        (x[src] - x0[src]).abs()
+                        (x[src] - x0_src).abs()
                     };
             }
         };
