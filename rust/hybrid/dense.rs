@@ -151,7 +151,7 @@ impl<const N: usize> Dense<N> {
 
     /// The total variation over [ta, tb] ⊆ [t0, t0 + h] of component i, which is xa at ta and
     /// xb at tb: |xb − xa| plus the excursions to the interpolant's extrema between them, the
-    /// roots of its derivative (bracketed on a grid of 8 and bisected to the last bit):
+    /// roots of its derivative (bracketed on a grid of 8 and bisected):
     /// Σ |x(e_{k+1}) − x(e_k)| over ta, the extrema, tb.
     pub fn variation(&self, i: usize, ta: f64, xa: f64, tb: f64, xb: f64) -> f64 {
         const GRID: usize = 8;
@@ -179,8 +179,10 @@ impl<const N: usize> Dense<N> {
                 total += (xe - x_prev).abs();
                 x_prev = xe;
             } else if (d_lo > 0.0 && d_hi < 0.0) || (d_lo < 0.0 && d_hi > 0.0) {
+                // Bisected to 2⁻²⁴ of the cell (h/8): the extremum's value is then off by
+                // ~x''·(2⁻²⁷ h)²/2, far below the integration error.
                 let (mut a, mut b) = (lo, hi);
-                while b - a > f64::EPSILON * (1.0 + a.abs()) {
+                for _ in 0..24 {
                     let mid = 0.5 * (a + b);
                     if (slope(mid) > 0.0) == (d_lo > 0.0) {
                         a = mid;
