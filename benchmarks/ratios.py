@@ -33,7 +33,7 @@ TASKS: dict[str, tuple[str, dict[str, Any]]] = {
 TARGETS = {"impulse": 1.5, "decorator_leg_b": 2.0, "decorator_leg_b_dop853": 2.0}
 
 
-def measure(num_envs: int = 1024, threads: int = 2, rounds: int = 9, steps: int = 10,
+def measure(num_envs: int = 1024, threads: int = 2, rounds: int = 15, steps: int = 20,
             seed: int = 0) -> list[dict[str, Any]]:
     """One row per task: ns per env-step (median over rounds), its ratio to the compass task
     (median, min, max of the per-round ratios), the binding's overhead and the reset rate."""
@@ -118,8 +118,8 @@ if __name__ == "__main__":
     import argparse
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rounds", type=int, default=9)
-    ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--rounds", type=int, default=15)
+    ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args()
     print(table(measure(rounds=args.rounds, steps=args.steps, threads=args.threads),

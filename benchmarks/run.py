@@ -314,7 +314,7 @@ def main(argv: list[str] | None = None) -> None:
              training.measure(iters, env_threads=2, info_mode="lean"),
              training.measure_ceiling(iters)]
     lap("PPO training")
-    ratio_rows = ratios.measure(rounds=3 if args.quick else 9)
+    ratio_rows = ratios.measure(rounds=3 if args.quick else 15, steps=10 if args.quick else 20)
     lap("stepladder/compass ratios")
     opt_rows = [optimizers.measure(generations=1 if args.quick else 3)]
     lap("optimizers")

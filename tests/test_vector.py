@@ -253,6 +253,19 @@ def test_step_with_reset_is_the_step_then_the_reset(env_id):
         fused.step(np.zeros((64, fused.act_dim)), np.zeros(64))
 
 
+def test_dop853_is_an_option_of_every_env():
+    """``integrator="dop853"`` (opt-in) reaches the batch and its config; the default stays
+    DOPRI5. Its accuracy: tests/test_fast_vs_reference.py and rust/tests/ledger.rs."""
+    for options, name in (({}, "dopri5"), ({"integrator": "dop853", "rtol": 1e-7}, "dop853")):
+        env = gym.make_vec("StepladderDecorator-v1", num_envs=4, **options)
+        assert env.unwrapped.config["integrator"] == name
+        env.reset(seed=0)
+        for action in random_actions(env, 5):
+            obs, *_ = env.step(action)
+        assert np.isfinite(obs).all()
+    assert env.unwrapped.config["rtol"] == 1e-7
+
+
 def test_bad_actions_and_seeds_name_the_argument():
     env = gym.make_vec("CompassGait-v0", num_envs=2)
     env.reset(seed=0)
