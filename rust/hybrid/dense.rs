@@ -163,6 +163,21 @@ impl<const N: usize> Dense<N> {
         // The derivative's coefficients (degree ≤ 6).
         let dm: [f64; MAX_ROWS - 1] = std::array::from_fn(|p| (p + 1) as f64 * m[p + 1]);
         let degree = if self.rows == 8 { MAX_ROWS - 1 } else { 4 };
+        if degree == 4 {
+            // The cubic derivative's Bernstein coefficients on [0, 1]: of one strict sign, it
+            // has no root on the step (convex hull), the common case, at a fifth of the grid's
+            // cost (the stepper env's cycles: the variation was 2.7 % of their instructions).
+            let [a0, a1, a2, a3, ..] = dm;
+            let b = [
+                a0,
+                a0 + a1 / 3.0,
+                a0 + (2.0 * a1 + a2) / 3.0,
+                a0 + a1 + a2 + a3,
+            ];
+            if b.iter().all(|v| *v > 0.0) || b.iter().all(|v| *v < 0.0) {
+                return (xb - xa).abs();
+            }
+        }
         let slope = |s: f64| dm[..degree].iter().rev().fold(0.0, |d, c| d * s + c);
         let (sa, sb) = ((ta - self.t0) / self.h, (tb - self.t0) / self.h);
         let mut total = 0.0;
