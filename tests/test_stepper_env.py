@@ -179,11 +179,12 @@ def test_the_cycle_section_jacobian_is_the_periodic_gaits(which):
 
 
 @pytest.mark.parametrize("run", [PRETRAINED, RESULTS / "stepper_downhill"], ids=["flat", "downhill"])
-def test_the_pretrained_decorator_policy_walks_a_stable_period_one_gait(run):
+def test_the_pretrained_decorator_policy_walks_a_stable_periodic_gait(run):
     """The main job's pretrained decorator policy (PPO on StepladderStepper-v0), and the one
     trained 0.03 rad downhill, replayed at the control rate from the evaluator's first noisy
-    start: 100 s without a fall, walking by MODEL.md §9 on a period-one gait at the cycle
-    starts whose return map is stable (the numbers of its evaluation record)."""
+    start: 100 s without a fall, walking by MODEL.md §9 on a periodic gait at the cycle starts
+    (the record's period: 3 flat, 1 downhill) whose return map is stable (the numbers of its
+    evaluation record)."""
     cfg = config_mod.load(run / "config.toml")
     tc = json.loads((run / "task_config.json").read_text())
     assert tc["decision"] == "cycle"

@@ -11,7 +11,6 @@
 
 use super::dense::{Dense, STAGES};
 use super::integrator::{combine_into, landing, Fsal, Integrator, StepError, FSAL_MAX};
-use super::same_bits;
 
 /// Largest growth of the step size from one accepted step to the next (Hairer's fac2).
 pub const FAC_MAX: f64 = 6.0;
@@ -315,21 +314,16 @@ pub(super) const A: [[f64; 16]; 16] = [
         0.0,
     ],
 ];
-/// Weights b_i of the 8th-order solution (stages 0–11; row 12 of A).
-pub(super) const B: [f64; 12] = [
-    0.054293734116568765,
-    0.0,
-    0.0,
-    0.0,
-    0.0,
-    4.450312892752409,
-    1.8915178993145003,
-    -5.801203960010585,
-    0.3111643669578199,
-    -0.1521609496625161,
-    0.20136540080403034,
-    0.04471061572777259,
-];
+/// Weights b_i of the 8th-order solution (stages 0–11): row 12 of A.
+pub(super) const B: [f64; 12] = {
+    let mut b = [0.0; 12];
+    let mut j = 0;
+    while j < 12 {
+        b[j] = A[12][j];
+        j += 1;
+    }
+    b
+};
 /// Error weights of the 5th-order (E5) and 3rd-order (E3) embedded estimates (stages 0–11).
 pub(super) const E5: [f64; 12] = [
     0.01312004499419488,
@@ -495,16 +489,7 @@ impl Integrator {
         };
         let h_min = 1e-14 * (1.0 + t.abs());
         let k = &mut **dense.k.get_or_insert_with(|| Box::new([[0.0; N]; STAGES]));
-        let cached = self
-            .fsal
-            .as_ref()
-            .filter(|c| {
-                N <= FSAL_MAX
-                    && c.t == t
-                    && <&[f64; N]>::try_from(&c.x[..N]).is_ok_and(|cx| same_bits(cx, x))
-            })
-            .map(|c| std::array::from_fn(|i| c.k[i]));
-        k[0] = match cached {
+        k[0] = match self.first_same_as_last(t, x) {
             Some(k0) => k0,
             None => {
                 self.evaluations += 1;

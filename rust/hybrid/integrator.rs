@@ -205,6 +205,23 @@ impl Integrator {
         self.h_next = h;
     }
 
+    /// The cached last stage of the previous step when the step starts exactly at its end
+    /// (t and x bit for bit): the first stage of DOPRI5 and DOP853 alike.
+    pub(super) fn first_same_as_last<const N: usize>(
+        &self,
+        t: f64,
+        x: &[f64; N],
+    ) -> Option<[f64; N]> {
+        self.fsal
+            .as_ref()
+            .filter(|c| {
+                N <= FSAL_MAX
+                    && c.t == t
+                    && <&[f64; N]>::try_from(&c.x[..N]).is_ok_and(|cx| same_bits(cx, x))
+            })
+            .map(|c| std::array::from_fn(|i| c.k[i]))
+    }
+
     /// Start afresh (a new trajectory): the first step tries h_max again.
     pub fn restart(&mut self) {
         *self = Self {
@@ -362,16 +379,7 @@ impl Integrator {
             }
         };
         let h_min = 1e-14 * (1.0 + t.abs());
-        let cached = self
-            .fsal
-            .as_ref()
-            .filter(|c| {
-                N <= FSAL_MAX
-                    && c.t == t
-                    && <&[f64; N]>::try_from(&c.x[..N]).is_ok_and(|cx| same_bits(cx, x))
-            })
-            .map(|c| std::array::from_fn(|i| c.k[i]));
-        let k1 = match cached {
+        let k1 = match self.first_same_as_last(t, x) {
             Some(k) => k,
             None => {
                 self.evaluations += 1;
