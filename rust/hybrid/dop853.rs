@@ -429,27 +429,15 @@ pub(super) const D: [[f64; 16]; 4] = [
     ],
 ];
 
-/// Nonzero a_ij per stage i (the tableau is sparse: stages 1–11 use at most 8 earlier ones).
-const NZ: [&[usize]; STAGES] = [
-    &[],
-    &[0],
-    &[0, 1],
-    &[0, 2],
-    &[0, 2, 3],
-    &[0, 3, 4],
-    &[0, 3, 4, 5],
-    &[0, 3, 4, 5, 6],
-    &[0, 3, 4, 5, 6, 7],
-    &[0, 3, 4, 5, 6, 7, 8],
-    &[0, 3, 4, 5, 6, 7, 8, 9],
-    &[0, 3, 4, 5, 6, 7, 8, 9, 10],
-    &[0, 5, 6, 7, 8, 9, 10, 11],
+/// Nonzero a_ij of the interpolant's extra stages 13–15 (stages 1–11 are written out in
+/// `step_dop853`).
+const NZ_EXTRA: [&[usize]; 3] = [
     &[0, 6, 7, 8, 9, 10, 11, 12],
     &[0, 5, 6, 7, 10, 11, 12, 13],
     &[0, 5, 6, 7, 8, 12, 13, 14],
 ];
 
-/// Stage `st`'s argument x + h Σ_j a_st,j k_j on the first n components (the rest: x).
+/// Extra stage `st`'s (13–15) argument x + h Σ_j a_st,j k_j on the first n components.
 #[inline(always)]
 fn stage_state<const N: usize>(
     x: &[f64; N],
@@ -458,8 +446,8 @@ fn stage_state<const N: usize>(
     st: usize,
     n: usize,
 ) -> [f64; N] {
-    let mut terms = [(0.0, &k[0]); 9];
-    let nz = NZ[st];
+    let mut terms = [(0.0, &k[0]); 8];
+    let nz = NZ_EXTRA[st - 13];
     for (slot, &j) in terms.iter_mut().zip(nz) {
         *slot = (A[st][j], &k[j]);
     }
@@ -489,13 +477,7 @@ impl Integrator {
         };
         let h_min = 1e-14 * (1.0 + t.abs());
         let k = &mut **dense.k.get_or_insert_with(|| Box::new([[0.0; N]; STAGES]));
-        k[0] = match self.first_same_as_last(t, x) {
-            Some(k0) => k0,
-            None => {
-                self.evaluations += 1;
-                Self::eval(f, t, x, false)?
-            }
-        };
+        k[0] = self.first_stage(f, t, x)?;
         let mut h = self.h_next.min(h_max);
         loop {
             let (h_landing, t1) = landing(t, h, t_limit);

@@ -205,21 +205,26 @@ impl Integrator {
         self.h_next = h;
     }
 
-    /// The cached last stage of the previous step when the step starts exactly at its end
-    /// (t and x bit for bit): the first stage of DOPRI5 and DOP853 alike.
-    pub(super) fn first_same_as_last<const N: usize>(
-        &self,
+    /// The first stage f(t, x) of DOPRI5 and DOP853 alike: the previous step's cached last
+    /// stage when this step starts exactly at its end (t and x bit for bit), else evaluated.
+    pub(super) fn first_stage<const N: usize>(
+        &mut self,
+        f: &mut impl FnMut(f64, &[f64; N], &mut [f64; N], bool) -> bool,
         t: f64,
         x: &[f64; N],
-    ) -> Option<[f64; N]> {
-        self.fsal
-            .as_ref()
-            .filter(|c| {
-                N <= FSAL_MAX
-                    && c.t == t
-                    && <&[f64; N]>::try_from(&c.x[..N]).is_ok_and(|cx| same_bits(cx, x))
-            })
-            .map(|c| std::array::from_fn(|i| c.k[i]))
+    ) -> Result<[f64; N], StepError> {
+        let cached = self.fsal.as_ref().filter(|c| {
+            N <= FSAL_MAX
+                && c.t == t
+                && <&[f64; N]>::try_from(&c.x[..N]).is_ok_and(|cx| same_bits(cx, x))
+        });
+        match cached {
+            Some(c) => Ok(std::array::from_fn(|i| c.k[i])),
+            None => {
+                self.evaluations += 1;
+                Self::eval(f, t, x, false)
+            }
+        }
     }
 
     /// Start afresh (a new trajectory): the first step tries h_max again.
@@ -379,13 +384,7 @@ impl Integrator {
             }
         };
         let h_min = 1e-14 * (1.0 + t.abs());
-        let k1 = match self.first_same_as_last(t, x) {
-            Some(k) => k,
-            None => {
-                self.evaluations += 1;
-                Self::eval(f, t, x, false)?
-            }
-        };
+        let k1 = self.first_stage(f, t, x)?;
         let mut h = self.h_next.min(h_max);
         loop {
             let (h_landing, t1) = landing(t, h, t_limit);
