@@ -172,17 +172,22 @@ def wp_table(rows: list[dict]) -> str:
 def training_table(runs: list[dict]) -> str:
     body = [[r["env_id"], r["options"] or "–", str(r["num_envs"]), str(r["env_steps"]),
              _fmt(r["wall_s"]), _fmt(r["env_steps_per_s"]), _fmt(r["env_time_s"]),
-             _fmt(r["env_share"]), f'{r["torch_threads"]} / {r["env_threads"]}']
+             _fmt(r["env_share"]), _fmt(r["rust_share"]) if "rust_share" in r else "–",
+             _fmt(r["overhead"]) if "overhead" in r else "–",
+             f'{r["torch_threads"]} / {r["env_threads"]}']
             for r in runs]
     return ("Training: SB3 PPO with the default training config (`training/configs/"
             "default.toml`: PPO hyperparameters, VecNormalize, threads), built as "
-            "`training.train` builds it; first row its env (the target: env share ≤ 0.05), "
-            "second row the same with the env on 2 threads (a lone run: learner and env "
-            "alternate), third row the config on CompassGait-v0; then the first two with the "
-            "SB3 VecEnv's opt-in lean info mode, and PPO's own ceiling (the same learner on a "
-            "VecEnv that costs nothing)\n\n"
+            "`training.train` builds it; first row its env (the targets: env share ≤ 0.05, "
+            "Python overhead ≤ 0.10 of the Rust step), second row the same with the env on 2 "
+            "threads (a lone run: learner and env alternate), third row the config on "
+            "CompassGait-v0; then the first two with the SB3 VecEnv's full info mode (training "
+            "uses the lean one), and PPO's own ceiling (the same learner on a VecEnv that "
+            "costs nothing). Rust step: the batch's `step_seconds` (physics and same-step "
+            "resets); overhead: the rest of the env time, over it\n\n"
             + _table(["env", "options", "num_envs", "env-steps", "wall [s]", "env-steps/s",
-                      "env time [s]", "env share of wall", "torch / env threads"], body))
+                      "env time [s]", "env share of wall", "Rust step share of wall",
+                      "Python overhead / Rust step", "torch / env threads"], body))
 
 
 def plot(rows: list[dict], wp_rows: list[dict], out: Path, num_envs: list[int]) -> list[Path]:
@@ -310,8 +315,8 @@ def main(argv: list[str] | None = None) -> None:
     iters = 2 if args.quick else 8
     train = [training.measure(iters), training.measure(iters, env_threads=2),
              training.measure(iters, "CompassGait-v0"),
-             training.measure(iters, info_mode="lean"),
-             training.measure(iters, env_threads=2, info_mode="lean"),
+             training.measure(iters, info_mode="full"),
+             training.measure(iters, env_threads=2, info_mode="full"),
              training.measure_ceiling(iters)]
     lap("PPO training")
     ratio_rows = ratios.measure(rounds=3 if args.quick else 15, steps=10 if args.quick else 20)

@@ -5,10 +5,13 @@ hyperparameters, VecNormalize and torch threads), built by ``training.train``'s 
 ``make_training_env`` and ``build_ppo``, so the env time is what the main job's runs report:
 the raw VecEnv's ``reset``/``step_async``/``step_wait`` (the Rust batch and the per-env info
 dicts); everything else (policy forward passes, VecMonitor, VecNormalize, buffer, gradient
-updates) is the learner's. A second row gives the env 2 threads (a lone run on this 2-core
-machine); a third runs the default config on ``CompassGait-v0`` (a lighter env: one 0.05 s
-swing per step) for comparison. Further rows: the default config with the SB3 VecEnv's lean
-info mode (``info_mode="lean"``: info dicts for the envs that ended only), on 1 and 2 env
+updates) is the learner's. Of the env time, the Rust batch step's own (``step_seconds``: the
+physics and the same-step resets, GIL released), and the rest, the binding's and the
+VecEnv's Python overhead, as a fraction of it. A second row gives the env 2 threads (a lone
+run on this 2-core machine); a third runs the default config on ``CompassGait-v0`` (a
+lighter env: one 0.05 s swing per step) for comparison. Further rows: the default config
+with the SB3 VecEnv's full info mode (``info_mode="full"``: an info dict for every env each
+step; training uses the lean mode, dicts for the envs that ended only), on 1 and 2 env
 threads; and PPO's own ceiling, the same learner on a VecEnv that costs nothing (zero
 observations, an episode end every ``max_episode_steps``), its env-steps/s the most any env
 could give this PPO on this machine.
@@ -41,11 +44,14 @@ def measure(iterations: int, env_id: str | None = None,
         cfg.env = dataclasses.replace(cfg.env, options={**cfg.env.options, "info_mode": info_mode})
     torch.set_num_threads(cfg.run.torch_threads)
     venv, timer = make_training_env(cfg)
+    batch = timer.venv._batch
     model = build_ppo(cfg, venv)
     total = iterations * cfg.ppo.n_steps * cfg.run.num_envs
+    rust0 = batch.step_seconds
     t0 = time.perf_counter()
     model.learn(total_timesteps=total)
     wall = time.perf_counter() - t0
+    rust = batch.step_seconds - rust0
     venv.close()
     return {
         "section": "training", "env_id": cfg.env.id,
@@ -53,6 +59,7 @@ def measure(iterations: int, env_id: str | None = None,
         "num_envs": cfg.run.num_envs, "n_steps": cfg.ppo.n_steps, "iterations": iterations,
         "env_steps": total, "wall_s": wall, "env_steps_per_s": total / wall,
         "env_time_s": timer.elapsed, "env_share": timer.elapsed / wall,
+        "rust_share": rust / wall, "overhead": (timer.elapsed - rust) / rust,
         "torch_threads": torch.get_num_threads(), "env_threads": cfg.run.env_threads,
     }
 

@@ -4,6 +4,8 @@
 //! bit-identical for any thread count. No allocation in the hot loop: buffers are owned by
 //! the caller and each env's event list keeps its capacity.
 
+use std::ops::Range;
+
 use nalgebra::{Vector2, Vector4};
 
 use crate::model::walker::EventKind;
@@ -146,6 +148,20 @@ impl TaskBatch {
         obs: &mut [f32],
         out: &mut [StepOut],
     ) {
+        self.step_then(actions, reset, obs, out, |_, _| {});
+    }
+
+    /// [`TaskBatch::step_or_reset`], calling `then(range, outputs)` for each range of envs on
+    /// the thread that stepped them, right after, while their outputs are in its cache (the
+    /// bindings copy them into numpy's columns there instead of in a serial pass after).
+    pub fn step_then(
+        &mut self,
+        actions: &[f64],
+        reset: Option<&[bool]>,
+        obs: &mut [f32],
+        out: &mut [StepOut],
+        then: impl Fn(Range<usize>, &[StepOut]) + Sync,
+    ) {
         let act_dim = self.cfg.act_dim();
         let od = self.cfg.obs_dim();
         let (cfg, start) = (&self.cfg, self.compass_start);
@@ -174,6 +190,7 @@ impl TaskBatch {
                     env.step_observe(cfg, &acts[k * act_dim..(k + 1) * act_dim], row)
                 };
             }
+            then(r, outs);
         });
     }
 }

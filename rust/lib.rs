@@ -10,6 +10,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod batch;
+pub mod episodes;
 pub mod hybrid;
 pub mod model;
 pub mod poincare;

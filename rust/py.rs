@@ -2,6 +2,8 @@
 //! cross the boundary, one call per batch, with the GIL released around the stepping.
 //! Bad input raises ValueError/TypeError naming the argument; nothing panics across FFI.
 
+use std::ops::Range;
+
 use nalgebra::Vector5;
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
@@ -10,6 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
 use crate::batch::{SimBatch, TaskBatch as RustTaskBatch};
+use crate::episodes::{self, Autoreset, EpisodeOut, Episodes};
 use crate::hybrid::integrator::Method;
 use crate::model::contact::{foot_velocity, Contact};
 use crate::model::decorator::{Decorator, FourierMotion, MAX_HARMONICS};
@@ -22,9 +25,9 @@ use crate::model::walker::{
 use crate::sim::WalkerSim;
 use crate::snapshot::SNAPSHOT_WORDS;
 use crate::task::{
-    support_code, Actuation, Decision, DecoratorAction, Init, StepOut, StepperConfig, TaskConfig,
-    OBS_NAMES,
+    Actuation, Decision, DecoratorAction, Init, StepOut, StepperConfig, TaskConfig, OBS_NAMES,
 };
+use crate::workers::Shared;
 
 /// A declared slide may move against its direction by at most this [m/s] (a foot at rest).
 const SLIDE_DIRECTION_TOL: f64 = 1e-8;
@@ -490,6 +493,234 @@ fn flat_rows<'py, T: numpy::Element>(
     Array2::from_shape_vec((v.len() / k, k), v)
         .expect("shape")
         .into_pyarray(py)
+}
+
+/// The (N,) float entries of a step's info, in the order of the dict.
+const INFO_F64: [&str; 10] = [
+    "progress",
+    "energy_step",
+    "reward_progress",
+    "reward_energy",
+    "reward_fall",
+    "reward_alive",
+    "distance",
+    "x_position",
+    "energy",
+    "cost_of_transport",
+];
+
+/// A step's outputs as fresh numpy arrays, allocated before the step and filled by the worker
+/// threads ([`ColumnSink`]), each range of envs right after it was stepped: no serial pass over
+/// the outputs after the step, whose memory the other threads' caches hold.
+struct StepArrays<'py> {
+    obs: Bound<'py, numpy::PyArray2<f32>>,
+    reward: Bound<'py, numpy::PyArray1<f64>>,
+    terminated: Bound<'py, numpy::PyArray1<bool>>,
+    /// [`INFO_F64`], then t.
+    f: Vec<Bound<'py, numpy::PyArray1<f64>>>,
+    failure: Bound<'py, numpy::PyArray1<u8>>,
+    n_events: Bound<'py, numpy::PyArray1<u32>>,
+    support: Bound<'py, numpy::PyArray1<u8>>,
+    q: Bound<'py, numpy::PyArray2<f64>>,
+    qd: Bound<'py, numpy::PyArray2<f64>>,
+    feet: Bound<'py, numpy::PyArray2<u8>>,
+}
+
+/// The memory of [`StepArrays`], lent to the workers by disjoint ranges of envs.
+struct ColumnSink<'a> {
+    reward: Shared<'a, f64>,
+    terminated: Shared<'a, bool>,
+    f: Vec<Shared<'a, f64>>,
+    failure: Shared<'a, u8>,
+    n_events: Shared<'a, u32>,
+    support: Shared<'a, u8>,
+    q: Shared<'a, f64>,
+    qd: Shared<'a, f64>,
+    feet: Shared<'a, u8>,
+}
+
+impl<'py> StepArrays<'py> {
+    fn new(py: Python<'py>, n: usize, od: usize) -> Self {
+        use numpy::{PyArray1, PyArray2};
+        Self {
+            obs: PyArray2::zeros(py, [n, od], false),
+            reward: PyArray1::zeros(py, n, false),
+            terminated: PyArray1::zeros(py, n, false),
+            f: (0..=INFO_F64.len())
+                .map(|_| PyArray1::zeros(py, n, false))
+                .collect(),
+            failure: PyArray1::zeros(py, n, false),
+            n_events: PyArray1::zeros(py, n, false),
+            support: PyArray1::zeros(py, n, false),
+            q: PyArray2::zeros(py, [n, 5], false),
+            qd: PyArray2::zeros(py, [n, 5], false),
+            feet: PyArray2::zeros(py, [n, 2], false),
+        }
+    }
+
+    /// The observations' memory and the sink of the other outputs.
+    ///
+    /// # Safety
+    /// The arrays are fresh (no other reference to them exists) while the slices live.
+    unsafe fn lend(&mut self) -> (&mut [f32], ColumnSink<'_>) {
+        /// # Safety
+        /// As [`StepArrays::lend`].
+        #[allow(clippy::mut_from_ref)]
+        unsafe fn mem<'b, T: numpy::Element, D: numpy::ndarray::Dimension>(
+            a: &'b Bound<'_, numpy::PyArray<T, D>>,
+        ) -> &'b mut [T] {
+            // SAFETY: a fresh C-contiguous array (`new`), not yet handed to Python.
+            unsafe { a.as_slice_mut().expect("fresh") }
+        }
+        // SAFETY: as above, for every array.
+        unsafe {
+            (
+                mem(&self.obs),
+                ColumnSink {
+                    reward: Shared::new(mem(&self.reward)),
+                    terminated: Shared::new(mem(&self.terminated)),
+                    f: self.f.iter().map(|c| Shared::new(mem(c))).collect(),
+                    failure: Shared::new(mem(&self.failure)),
+                    n_events: Shared::new(mem(&self.n_events)),
+                    support: Shared::new(mem(&self.support)),
+                    q: Shared::new(mem(&self.q)),
+                    qd: Shared::new(mem(&self.qd)),
+                    feet: Shared::new(mem(&self.feet)),
+                },
+            )
+        }
+    }
+
+    /// The info dict; with `valid`, each entry followed by its
+    /// Gymnasium vector mask `_<entry>` (its own copy of `valid`).
+    fn info(&self, py: Python<'py>, valid: Option<&[bool]>) -> PyResult<Bound<'py, PyDict>> {
+        let info = PyDict::new(py);
+        let put = |key: &str, value: &Bound<'py, PyAny>| -> PyResult<()> {
+            info.set_item(key, value)?;
+            if let Some(v) = valid {
+                info.set_item(format!("_{key}"), numpy::PyArray1::from_slice(py, v))?;
+            }
+            Ok(())
+        };
+        for (key, column) in INFO_F64.iter().zip(&self.f) {
+            put(key, column.as_any())?;
+        }
+        put("failure", self.failure.as_any())?;
+        put("n_events", self.n_events.as_any())?;
+        put("support", self.support.as_any())?;
+        put("t", self.f[INFO_F64.len()].as_any())?;
+        put("q", self.q.as_any())?;
+        put("qd", self.qd.as_any())?;
+        put("feet", self.feet.as_any())?;
+        Ok(info)
+    }
+}
+
+impl ColumnSink<'_> {
+    /// Writes the outputs of envs `r` (on the worker that stepped them).
+    fn write(&self, r: Range<usize>, outs: &[StepOut]) {
+        // SAFETY: the ranges of one `step_then` are disjoint, each given once; rows of the
+        // (N, k) arrays follow them.
+        unsafe {
+            let (reward, terminated) = (
+                self.reward.range(r.clone()),
+                self.terminated.range(r.clone()),
+            );
+            let mut f: [&mut [f64]; 11] = std::array::from_fn(|c| self.f[c].range(r.clone()));
+            let (failure, n_events, support) = (
+                self.failure.range(r.clone()),
+                self.n_events.range(r.clone()),
+                self.support.range(r.clone()),
+            );
+            let q = self.q.range(r.start * 5..r.end * 5);
+            let qd = self.qd.range(r.start * 5..r.end * 5);
+            let feet = self.feet.range(r.start * 2..r.end * 2);
+            for (k, o) in outs.iter().enumerate() {
+                reward[k] = o.reward;
+                terminated[k] = o.terminated;
+                let v = [
+                    o.progress,
+                    o.energy_step,
+                    o.reward_progress,
+                    o.reward_energy,
+                    o.reward_fall,
+                    o.reward_alive,
+                    o.distance,
+                    o.x_position,
+                    o.energy,
+                    o.cost_of_transport,
+                    o.t,
+                ];
+                for (c, x) in f.iter_mut().zip(v) {
+                    c[k] = x;
+                }
+                (failure[k], n_events[k], support[k]) = (o.failure, o.n_events, o.support);
+                q[5 * k..5 * k + 5].copy_from_slice(&o.q);
+                qd[5 * k..5 * k + 5].copy_from_slice(&o.qd);
+                feet[2 * k..2 * k + 2].copy_from_slice(&o.feet);
+            }
+        }
+    }
+}
+
+/// One env's SB3 info (`stepladder_env.sb3.INFO_KEYS`, then `failure`, "" for none, and the
+/// support `mode`) as plain Python values.
+fn sb3_info(py: Python<'_>, d: &Bound<'_, PyDict>, o: &StepOut) -> PyResult<()> {
+    use pyo3::intern;
+    let scalars = [
+        (intern!(py, "reward_progress"), o.reward_progress),
+        (intern!(py, "reward_energy"), o.reward_energy),
+        (intern!(py, "reward_fall"), o.reward_fall),
+        (intern!(py, "reward_alive"), o.reward_alive),
+        (intern!(py, "progress"), o.progress),
+        (intern!(py, "energy_step"), o.energy_step),
+        (intern!(py, "distance"), o.distance),
+        (intern!(py, "x_position"), o.x_position),
+        (intern!(py, "energy"), o.energy),
+        (intern!(py, "cost_of_transport"), o.cost_of_transport),
+        (intern!(py, "t"), o.t),
+    ];
+    for (key, value) in scalars {
+        d.set_item(key, value)?;
+    }
+    d.set_item(intern!(py, "n_events"), o.n_events)?;
+    let failure = Failure::from_code(o.failure).map_or("", Failure::name);
+    d.set_item(intern!(py, "failure"), failure)?;
+    d.set_item(intern!(py, "mode"), support_name(o.support))
+}
+
+/// The support name of a [`crate::task::support_code`].
+fn support_name(code: u8) -> &'static str {
+    let foot = |bit: u8| {
+        if code & bit != 0 {
+            Contact::Stick
+        } else {
+            Contact::Off
+        }
+    };
+    Mode::new([foot(1), foot(2)]).support_name()
+}
+
+/// A caller's (N,) numpy array of `T`, writable, lent to Rust for the call.
+fn writable<'py, T: numpy::Element>(
+    obj: &Bound<'py, PyAny>,
+    n: usize,
+    name: &str,
+    dtype: &str,
+) -> PyResult<numpy::PyReadwriteArray1<'py, T>> {
+    let arr = obj
+        .cast::<numpy::PyArray1<T>>()
+        .map_err(|_| PyTypeError::new_err(format!("`{name}` must be a 1-D {dtype} numpy array")))?;
+    let rw = arr
+        .try_readwrite()
+        .map_err(|_| value_error(format!("`{name}` must be writable (and not borrowed)")))?;
+    if rw.len() != n || !rw.is_contiguous() {
+        return Err(value_error(format!(
+            "`{name}` must be a contiguous array of {n} entries, got {} entries",
+            rw.len()
+        )));
+    }
+    Ok(rw)
 }
 
 /// (N, 2) contact-state codes of per-env feet.
@@ -1318,6 +1549,65 @@ pub struct PyTaskBatch {
     step_seconds: f64,
 }
 
+impl PyTaskBatch {
+    /// The step of [`crate::episodes::step`] with the caller's arrays checked, the
+    /// observations written to `obs` (None: the batch's buffer) and the other outputs also to
+    /// `sink`: returns the truncated flags, the reset mask and the observations before
+    /// same-step resets.
+    #[allow(clippy::type_complexity, clippy::too_many_arguments)]
+    fn step_with(
+        &mut self,
+        py: Python<'_>,
+        actions: &Bound<'_, PyAny>,
+        elapsed: &Bound<'_, PyAny>,
+        pending: &mut [bool],
+        max_episode_steps: Option<i64>,
+        mode: Autoreset,
+        obs: Option<&mut [f32]>,
+        sink: Option<&ColumnSink<'_>>,
+    ) -> PyResult<(Vec<bool>, Vec<bool>, Vec<f32>)> {
+        let n = self.batch.num_envs();
+        if max_episode_steps.is_some_and(|m| m < 1) {
+            return Err(value_error("`max_episode_steps` must be >= 1 or None"));
+        }
+        let (acts, _) = f64_array(
+            actions,
+            "actions",
+            &[Some(n), Some(self.batch.cfg.act_dim())],
+        )?;
+        let mut elapsed = writable::<i64>(elapsed, n, "elapsed", "int64")?;
+        let (mut truncated, mut reset, mut final_obs) = (vec![false; n], vec![false; n], vec![]);
+        let ep = Episodes {
+            elapsed: elapsed.as_slice_mut().expect("contiguous"),
+            pending,
+            max_steps: max_episode_steps,
+        };
+        let eo = EpisodeOut {
+            truncated: &mut truncated,
+            reset: &mut reset,
+            final_obs: &mut final_obs,
+        };
+        let (batch, out) = (&mut self.batch, &mut self.out);
+        let obs = obs.unwrap_or(&mut self.obs);
+        let then = |r: Range<usize>, outs: &[StepOut]| {
+            if let Some(sink) = sink {
+                sink.write(r, outs);
+            }
+        };
+        let t0 = std::time::Instant::now();
+        py.detach(|| episodes::step(batch, &acts, mode, ep, obs, out, eo, then));
+        self.step_seconds += t0.elapsed().as_secs_f64();
+        Ok((truncated, reset, final_obs))
+    }
+
+    /// The observations of the last step or reset, (N, obs_dim), a fresh array.
+    fn obs_array<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f32>> {
+        numpy::PyArray1::from_slice(py, &self.obs)
+            .reshape([self.batch.num_envs(), self.batch.cfg.obs_dim()])
+            .expect("shape")
+    }
+}
+
 #[pymethods]
 impl PyTaskBatch {
     #[new]
@@ -1403,14 +1693,11 @@ impl PyTaskBatch {
 
     /// The current observation of every env (a fresh array).
     fn observe<'py>(&mut self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f32>> {
-        let n = self.batch.num_envs();
         let od = self.batch.cfg.obs_dim();
         for (env, o) in self.batch.envs.iter().zip(self.obs.chunks_mut(od)) {
             env.observe(o);
         }
-        Array2::from_shape_vec((n, od), self.obs.clone())
-            .expect("shape")
-            .into_pyarray(py)
+        self.obs_array(py)
     }
 
     /// Time per env (N,) [s].
@@ -1543,11 +1830,7 @@ impl PyTaskBatch {
         let mask = bool_mask(py, mask, n, "mask")?;
         let (batch, obs) = (&mut self.batch, &mut self.obs);
         py.detach(|| batch.reset(seeds.as_deref(), mask.as_deref(), obs));
-        Ok(
-            Array2::from_shape_vec((n, self.batch.cfg.obs_dim()), self.obs.clone())
-                .expect("shape")
-                .into_pyarray(py),
-        )
+        Ok(self.obs_array(py))
     }
 
     /// One control step of every env. Actions (N, act_dim) are clipped to [−1, 1]. `reset`:
@@ -1570,47 +1853,171 @@ impl PyTaskBatch {
         let act_dim = self.batch.cfg.act_dim();
         let (acts, _) = f64_array(actions, "actions", &[Some(n), Some(act_dim)])?;
         let reset = bool_mask(py, reset, n, "reset")?;
-        let (batch, obs, out) = (&mut self.batch, &mut self.obs, &mut self.out);
-        let t0 = std::time::Instant::now();
-        py.detach(|| batch.step_or_reset(&acts, reset.as_deref(), obs, out));
-        self.step_seconds += t0.elapsed().as_secs_f64();
-        let o = &self.out;
-        let col = |f: &dyn Fn(&StepOut) -> f64| Array1::from_iter(o.iter().map(f)).into_pyarray(py);
-        let info = PyDict::new(py);
-        info.set_item("progress", col(&|s| s.progress))?;
-        info.set_item("energy_step", col(&|s| s.energy_step))?;
-        info.set_item("reward_progress", col(&|s| s.reward_progress))?;
-        info.set_item("reward_energy", col(&|s| s.reward_energy))?;
-        info.set_item("reward_fall", col(&|s| s.reward_fall))?;
-        info.set_item("reward_alive", col(&|s| s.reward_alive))?;
-        info.set_item("distance", col(&|s| s.distance))?;
-        info.set_item("x_position", col(&|s| s.x_position))?;
-        info.set_item("energy", col(&|s| s.energy))?;
-        info.set_item("cost_of_transport", col(&|s| s.cost_of_transport))?;
-        info.set_item(
-            "failure",
-            Array1::from_iter(o.iter().map(|s| s.failure)).into_pyarray(py),
+        let mut arrays = StepArrays::new(py, n, self.batch.cfg.obs_dim());
+        {
+            // SAFETY: the arrays are fresh; the slices end with this block.
+            let (obs, sink) = unsafe { arrays.lend() };
+            let (batch, out) = (&mut self.batch, &mut self.out);
+            let t0 = std::time::Instant::now();
+            py.detach(|| {
+                batch.step_then(&acts, reset.as_deref(), obs, out, |r, o| sink.write(r, o))
+            });
+            self.step_seconds += t0.elapsed().as_secs_f64();
+        }
+        let info = arrays.info(py, None)?;
+        Ok((arrays.obs, arrays.reward, arrays.terminated, info))
+    }
+
+    /// One control step with a vector env's episode bookkeeping (`crate::episodes`), in
+    /// place of a dozen numpy operations around [`PyTaskBatch::step`]: `elapsed` (N,) int64
+    /// (steps since each env's reset) and `pending` (N,) bool (the env ended at the last step)
+    /// are the caller's and are updated in place; `max_episode_steps` truncates (None: never);
+    /// `autoreset` is Gymnasium's mode name ("NextStep", "SameStep", "Disabled"); `masks` adds
+    /// the Gymnasium vector-info mask `_<key>` (the envs not reset in the call) of each entry.
+    /// Returns obs, reward, terminated, truncated, info, the (N,) mask of the envs reset in the
+    /// call, and for "SameStep" with a reset the observations before the resets (else None).
+    #[allow(clippy::type_complexity, clippy::too_many_arguments)]
+    #[pyo3(signature = (actions, elapsed, pending, max_episode_steps=None, autoreset="NextStep", masks=false))]
+    fn step_episodes<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        elapsed: &Bound<'py, PyAny>,
+        pending: &Bound<'py, PyAny>,
+        max_episode_steps: Option<i64>,
+        autoreset: &str,
+        masks: bool,
+    ) -> PyResult<(
+        Bound<'py, numpy::PyArray2<f32>>,
+        Bound<'py, numpy::PyArray1<f64>>,
+        Bound<'py, numpy::PyArray1<bool>>,
+        Bound<'py, numpy::PyArray1<bool>>,
+        Bound<'py, PyDict>,
+        Bound<'py, numpy::PyArray1<bool>>,
+        Option<Bound<'py, numpy::PyArray2<f32>>>,
+    )> {
+        let n = self.batch.num_envs();
+        let od = self.batch.cfg.obs_dim();
+        let mode = Autoreset::from_name(autoreset).ok_or_else(|| {
+            value_error(format!(
+                "`autoreset` must be 'NextStep', 'SameStep' or 'Disabled', got {autoreset:?}"
+            ))
+        })?;
+        let mut pending = writable::<bool>(pending, n, "pending", "bool")?;
+        let pending = pending.as_slice_mut().expect("contiguous");
+        let mut arrays = StepArrays::new(py, n, od);
+        // SAFETY: the arrays are fresh; the slices end with this call's step.
+        let (obs, sink) = unsafe { arrays.lend() };
+        let (truncated, reset, final_obs) = self.step_with(
+            py,
+            actions,
+            elapsed,
+            pending,
+            max_episode_steps,
+            mode,
+            Some(obs),
+            Some(&sink),
         )?;
-        info.set_item(
-            "n_events",
-            Array1::from_iter(o.iter().map(|s| s.n_events)).into_pyarray(py),
+        drop(sink);
+        let valid: Option<Vec<bool>> = masks.then(|| reset.iter().map(|r| !r).collect());
+        let info = arrays.info(py, valid.as_deref())?;
+        let final_obs = (!final_obs.is_empty()).then(|| {
+            Array2::from_shape_vec((n, od), final_obs)
+                .expect("shape")
+                .into_pyarray(py)
+        });
+        Ok((
+            arrays.obs,
+            arrays.reward,
+            arrays.terminated,
+            numpy::PyArray1::from_vec(py, truncated),
+            info,
+            numpy::PyArray1::from_vec(py, reset),
+            final_obs,
+        ))
+    }
+
+    /// One control step as an SB3 VecEnv's `step_wait` returns it, the same-step resets and
+    /// the time limit included (`elapsed` as for [`PyTaskBatch::step_episodes`]): obs (the
+    /// first of the next episode where one ended), float32 rewards, dones, and one info dict
+    /// per env: the step's scalar entries (`failure` and the support `mode` as names), and for
+    /// an env that ended `terminal_observation` and `TimeLimit.truncated` (the limit, not a
+    /// failure, ended it). `info_mode` "lean": the dicts of the envs that did not end are
+    /// empty. The step's whole info, as columns: [`PyTaskBatch::step_info`].
+    #[allow(clippy::type_complexity)]
+    #[pyo3(signature = (actions, elapsed, max_episode_steps=None, info_mode="full"))]
+    fn step_sb3<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        elapsed: &Bound<'py, PyAny>,
+        max_episode_steps: Option<i64>,
+        info_mode: &str,
+    ) -> PyResult<(
+        Bound<'py, numpy::PyArray2<f32>>,
+        Bound<'py, numpy::PyArray1<f32>>,
+        Bound<'py, numpy::PyArray1<bool>>,
+        Bound<'py, PyList>,
+    )> {
+        let lean = match info_mode {
+            "full" => false,
+            "lean" => true,
+            _ => {
+                return Err(value_error(format!(
+                    "`info_mode` must be 'full' or 'lean', got {info_mode:?}"
+                )))
+            }
+        };
+        let n = self.batch.num_envs();
+        let od = self.batch.cfg.obs_dim();
+        let mut pending = vec![false; n];
+        let obs = numpy::PyArray2::<f32>::zeros(py, [n, od], false);
+        // SAFETY: a fresh array; the slice ends with this call's step.
+        let obs_mem = unsafe { obs.as_slice_mut().expect("fresh") };
+        let (truncated, dones, final_obs) = self.step_with(
+            py,
+            actions,
+            elapsed,
+            &mut pending,
+            max_episode_steps,
+            Autoreset::SameStep,
+            Some(obs_mem),
+            None,
         )?;
-        // The post-step state comes from `out` (filled by the workers), not from a serial
-        // pass over the envs' memory (1.5 kB each).
-        info.set_item(
-            "support",
-            Array1::from_iter(o.iter().map(|s| s.support)).into_pyarray(py),
-        )?;
-        info.set_item("t", col(&|s| s.t))?;
-        info.set_item("q", flat_rows(py, o.iter().flat_map(|s| s.q), 5))?;
-        info.set_item("qd", flat_rows(py, o.iter().flat_map(|s| s.qd), 5))?;
-        info.set_item("feet", flat_rows(py, o.iter().flat_map(|s| s.feet), 2))?;
-        let reward = col(&|s| s.reward);
-        let terminated = Array1::from_iter(o.iter().map(|s| s.terminated)).into_pyarray(py);
-        let obs = Array2::from_shape_vec((n, self.batch.cfg.obs_dim()), self.obs.clone())
-            .expect("shape")
-            .into_pyarray(py);
-        Ok((obs, reward, terminated, info))
+        let infos = PyList::empty(py);
+        for (i, o) in self.out.iter().enumerate() {
+            let d = PyDict::new(py);
+            if !lean || dones[i] {
+                sb3_info(py, &d, o)?;
+            }
+            if dones[i] {
+                let row = numpy::PyArray1::from_slice(py, &final_obs[i * od..(i + 1) * od]);
+                d.set_item(pyo3::intern!(py, "terminal_observation"), row)?;
+                d.set_item(
+                    pyo3::intern!(py, "TimeLimit.truncated"),
+                    truncated[i] && !o.terminated,
+                )?;
+            }
+            infos.append(d)?;
+        }
+        let reward: Vec<f32> = self.out.iter().map(|o| o.reward as f32).collect();
+        Ok((
+            obs,
+            numpy::PyArray1::from_vec(py, reward),
+            numpy::PyArray1::from_vec(py, dones),
+            infos,
+        ))
+    }
+
+    /// The info of the last step (of any step method), one (N,) or (N, k) array per entry.
+    fn step_info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let mut arrays = StepArrays::new(py, self.batch.num_envs(), self.batch.cfg.obs_dim());
+        {
+            // SAFETY: the arrays are fresh; the slices end with this block.
+            let (_, sink) = unsafe { arrays.lend() };
+            sink.write(0..self.out.len(), &self.out);
+        }
+        arrays.info(py, None)
     }
 
     /// Events of the last step, per env.
@@ -1641,13 +2048,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     }
     m.add("FAILURE_NAMES", failures)?;
     let support = PyDict::new(py);
-    for feet in [
-        [Contact::Off, Contact::Off],
-        [Contact::Stick, Contact::Off],
-        [Contact::Off, Contact::Stick],
-        [Contact::Stick, Contact::Stick],
-    ] {
-        support.set_item(support_code(feet), Mode::new(feet).support_name())?;
+    for code in 0..4u8 {
+        support.set_item(code, support_name(code))?;
     }
     m.add("SUPPORT_NAMES", support)?;
     m.add("OBS_NAMES", PyTuple::new(py, OBS_NAMES)?)?;

@@ -248,6 +248,43 @@ class TaskBatch:
         ``reset`` (N,) bool: envs reset instead of stepped, in the same call (a vector env's
         next-step autoreset; their actions are ignored, their outputs describe the fresh
         state, with zero reward). Returns (obs, reward, terminated, info)."""
+    def step_episodes(
+        self,
+        actions: ArrayLike,
+        elapsed: NDArray[np.int64],
+        pending: NDArray[np.bool_],
+        max_episode_steps: int | None = None,
+        autoreset: str = "NextStep",
+        masks: bool = False,
+    ) -> tuple[
+        NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_],
+        dict[str, NDArray[Any]], NDArray[np.bool_], NDArray[np.float32] | None,
+    ]:
+        """One control step with a vector env's episode bookkeeping (Gymnasium's): ``elapsed``
+        (N,) int64 steps since each env's reset and ``pending`` (N,) bool (the env ended at the
+        last step) are the caller's, updated in place; ``max_episode_steps`` truncates (None:
+        never; both flags may be set, as ``TimeLimit`` does); ``autoreset`` "NextStep" (the
+        pending envs are reset instead of stepped: reward 0, both flags False, counter 0),
+        "SameStep" (the ended envs are reset after the step) or "Disabled"; ``masks`` adds
+        each entry's vector-info mask ``_<key>`` (the envs not reset in the call). Returns
+        (obs, reward, terminated, truncated, info, reset mask, observations before the
+        same-step resets or None)."""
+    def step_sb3(
+        self,
+        actions: ArrayLike,
+        elapsed: NDArray[np.int64],
+        max_episode_steps: int | None = None,
+        info_mode: str = "full",
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.bool_], list[dict[str, Any]]]:
+        """One control step as an SB3 VecEnv's ``step_wait`` returns it (same-step resets and
+        the time limit included, ``elapsed`` as for :meth:`step_episodes`): obs, float32
+        rewards, dones and one info dict per env (``stepladder_env.sb3.INFO_KEYS``,
+        ``failure``, ``mode``; for ended envs ``terminal_observation`` and
+        ``TimeLimit.truncated``); ``info_mode`` "lean": empty dicts for the envs that did not
+        end."""
+    def step_info(self) -> dict[str, NDArray[Any]]:
+        """The info of the last step (of any step method), one fresh (N,) or (N, k) array per
+        entry."""
     def events(self) -> list[list[dict[str, Any]]]:
         """Events of the last step, per env (the keys of :meth:`Simulator.events`, ``feet_s``
         included)."""

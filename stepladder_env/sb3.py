@@ -181,8 +181,7 @@ class StepladderVecEnv(VecEnv):
         if info_mode not in INFO_MODES:
             raise ValueError(f"`info_mode` must be one of {list(INFO_MODES)}, got {info_mode!r}")
         self.info_mode = info_mode
-        #: The last step's info, one (N,) array per entry (the Rust batch's, both modes).
-        self.step_info: dict[str, NDArray[Any]] = {}
+        self._stepped = False
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
             raise TypeError(f"`num_envs` must be an int, got {type(num_envs).__name__}")
         if num_envs < 1:
@@ -240,36 +239,18 @@ class StepladderVecEnv(VecEnv):
         self._actions = None
         if actions.ndim == 1 and self.num_envs == 1:
             actions = actions[None, :]
-        obs, reward, terminated, info = self._batch.step(actions)
-        self._elapsed += 1
-        if self.max_episode_steps is None:
-            truncated = np.zeros(self.num_envs, dtype=np.bool_)
-        else:
-            truncated = (self._elapsed >= self.max_episode_steps) & ~terminated
-        dones = terminated | truncated
+        # The step, its time limit, the same-step resets and the per-env info dicts in one
+        # Rust call (the step counters updated in place).
+        obs, reward, dones, infos = self._batch.step_sb3(
+            actions, self._elapsed, self.max_episode_steps, self.info_mode)
+        self._stepped = True
+        return obs, reward, dones, infos
 
-        self.step_info = info
-        keys = [key for key in INFO_KEYS if key in info] + ["failure", "mode"]
-        if self.info_mode == "lean":
-            infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-            for k in np.flatnonzero(dones).tolist():
-                row = [info[key][k].item() for key in keys[:-2]]
-                row += [_FAILURE_LABELS[int(info["failure"][k])],
-                        _core.SUPPORT_NAMES[int(info["support"][k])]]
-                infos[k] = dict(zip(keys, row))
-        else:
-            # One dict per env (SB3's contract), built row-wise: zip over the columns' lists.
-            columns = [info[key].tolist() for key in keys[:-2]]
-            columns.append([_FAILURE_LABELS[f] for f in info["failure"].tolist()])
-            columns.append([_core.SUPPORT_NAMES[s] for s in info["support"].tolist()])
-            infos = [dict(zip(keys, row)) for row in zip(*columns)]
-        if dones.any():
-            for k in np.flatnonzero(dones).tolist():
-                infos[k]["terminal_observation"] = obs[k].copy()
-                infos[k]["TimeLimit.truncated"] = bool(truncated[k])
-            obs[dones] = self._batch.reset(None, dones)[dones]
-            self._elapsed[dones] = 0
-        return obs, reward.astype(np.float32), dones, infos
+    @property
+    def step_info(self) -> dict[str, NDArray[Any]]:
+        """The last step's info, one fresh (N,) or (N, k) array per entry, as the Rust batch
+        gives it (both info modes; empty before the first step)."""
+        return self._batch.step_info() if self._stepped else {}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(writable_state(state))

@@ -1,9 +1,10 @@
 """A native Gymnasium vector environment: N walkers stepped in one Rust call.
 
 ``gymnasium.make_vec(id, num_envs=N)`` builds one of the classes below (the ids' vector entry
-points). The Rust batch does the stepping, in parallel and with the GIL released; this module
-does the episode bookkeeping that Gymnasium specifies for vector environments: the step
-counter and truncation (``max_episode_steps``), and autoreset in the declared mode.
+points). The Rust batch does the stepping, in parallel and with the GIL released, and in the
+same call the episode bookkeeping that Gymnasium specifies for vector environments
+(``rust/episodes.rs``): the step counter and truncation (``max_episode_steps``), and autoreset
+in the declared mode; this module keeps the counters and flags (pickled with the env).
 
 Autoreset modes (``metadata["autoreset_mode"]``, chosen with ``autoreset_mode=``):
 
@@ -180,46 +181,25 @@ class StepladderVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], ND
     ) -> tuple[
         NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
     ]:
-        """Steps all envs in one Rust call (actions (N, act_dim), clipped to [−1, 1]); with the
-        next-step autoreset, the envs that ended last call are reset in that same call."""
-        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
-        reset_now = self._autoreset if next_step else np.zeros(self.num_envs, dtype=np.bool_)
-        obs, reward, terminated, info = self._batch.step(actions, reset_now if reset_now.any() else None)
-        self._elapsed += 1
-        if self.max_episode_steps is None:
-            truncated = np.zeros(self.num_envs, dtype=np.bool_)
-        else:
-            # As gymnasium's TimeLimit: both flags may be set on the limit's step.
-            truncated = self._elapsed >= self.max_episode_steps
-        if next_step:
-            # Envs that ended last call started anew in the batch call (their action ignored);
-            # their info entries are masked out.
-            if reset_now.any():
-                reward[reset_now] = 0.0
-                terminated[reset_now] = False
-                truncated[reset_now] = False
-                self._elapsed[reset_now] = 0
-            self._autoreset = terminated | truncated
-            out_info = self._with_masks(info, ~reset_now)
-        elif self.autoreset_mode == AutoresetMode.SAME_STEP:
-            # Envs reset in this call: their info entries belong to the episode that ended.
-            reset_now = terminated | truncated
-            out_info = self._with_masks(info, ~reset_now)
-            if reset_now.any():
-                final_obs = np.full(self.num_envs, None, dtype=object)
-                for i in np.flatnonzero(reset_now).tolist():
-                    final_obs[i] = obs[i].copy()
-                out_info["final_obs"] = final_obs
-                out_info["_final_obs"] = reset_now.copy()
-                out_info["final_info"] = self._with_masks(
-                    {key: value.copy() for key, value in info.items()}, reset_now)
-                out_info["_final_info"] = reset_now.copy()
-                obs[reset_now] = self._batch.reset(None, reset_now)[reset_now]
-                self._elapsed[reset_now] = 0
-        else:
-            out_info = self._with_masks(info, ~reset_now)
+        """Steps all envs in one Rust call (actions (N, act_dim), clipped to [−1, 1]), the
+        episode bookkeeping included: the step counters, truncation and the autoreset of the
+        declared mode (the envs that ended last call are reset in that same call)."""
+        obs, reward, terminated, truncated, out_info, reset_now, final_obs = self._batch.step_episodes(
+            actions, self._elapsed, self._autoreset, self.max_episode_steps,
+            self.autoreset_mode.value, True)
+        if final_obs is not None:
+            # SAME_STEP: the envs reset in this call; their info entries are those of the
+            # episode that ended (masked out here, in ``final_info`` with their own masks).
+            entries = {key: value.copy() for key, value in out_info.items() if key[0] != "_"}
+            ended = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(reset_now).tolist():
+                ended[i] = final_obs[i]
+            out_info["final_obs"] = ended
+            out_info["_final_obs"] = reset_now.copy()
+            out_info["final_info"] = self._with_masks(entries, reset_now)
+            out_info["_final_info"] = reset_now.copy()
         if self.render_mode is not None:
-            self._update_render_state(info, reset_now)
+            self._update_render_state(out_info, reset_now)
         return obs, reward, terminated, truncated, out_info
 
     def events(self) -> list[list[dict[str, Any]]]:

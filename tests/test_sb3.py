@@ -49,6 +49,26 @@ def test_matches_sb3_dummy_vec_env(env_id):
     assert ended >= 3
 
 
+def test_info_dicts_are_the_rows_of_step_info():
+    """Each env's dict (built in the Rust step) holds INFO_KEYS, failure and mode, in that
+    order, as plain Python values equal to its row of step_info."""
+    from stepladder_env.envs import decode_info
+    from stepladder_env.sb3 import INFO_KEYS
+
+    venv = StepladderVecEnv("StepladderImpulse-v0", num_envs=5, seed=2, max_episode_steps=4)
+    venv.reset()
+    assert venv.step_info == {}
+    rng = np.random.default_rng(0)
+    for _ in range(6):
+        _, _, dones, infos = venv.step(rng.uniform(-1, 1, (5, 2)).astype(np.float32))
+        for i, info in enumerate(infos):
+            extra = ["terminal_observation", "TimeLimit.truncated"] if dones[i] else []
+            assert list(info) == [*INFO_KEYS, "failure", "mode", *extra]
+            row = decode_info(venv.step_info, i)
+            for key in [*INFO_KEYS, "failure", "mode"]:
+                assert info[key] == row[key] and type(info[key]) is type(row[key]), key
+
+
 def test_step_types_and_reset_returns_obs_only():
     venv = StepladderVecEnv("StepladderDecorator-v0", num_envs=2, seed=0)
     obs = venv.reset()

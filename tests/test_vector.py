@@ -310,3 +310,40 @@ def test_step_seconds_counts_the_rust_step_only():
     wall = time.perf_counter() - t0
     batch.reset()  # not a step: not counted
     assert 0.0 < batch.step_seconds < wall
+
+
+def test_step_episodes_is_the_step_with_the_bookkeeping():
+    """TaskBatch.step_episodes: the same physics as step (same bits), the counters updated in
+    the caller's arrays, and bad arrays or modes named."""
+    a, b = _core.TaskBatch(None, 4, 5, 1), _core.TaskBatch(None, 4, 5, 1)
+    elapsed, pending = np.zeros(4, np.int64), np.zeros(4, np.bool_)
+    actions = np.full((4, 2), 0.3)
+    for k in range(3):
+        obs_a, rew_a, term_a, info_a = a.step(actions)
+        obs_b, rew_b, term_b, trunc, info_b, reset, final = b.step_episodes(
+            actions, elapsed, pending, 2, "Disabled", True)
+        np.testing.assert_array_equal(obs_a, obs_b)
+        np.testing.assert_array_equal(rew_a, rew_b)
+        np.testing.assert_array_equal(term_a, term_b)
+        assert list(info_b) == [x for key in info_a for x in (key, f"_{key}")]
+        for key, value in info_a.items():
+            np.testing.assert_array_equal(value, info_b[key], err_msg=key)
+            assert info_b[f"_{key}"].dtype == np.bool_ and info_b[f"_{key}"].all()
+        assert not np.shares_memory(info_b["_q"], info_b["_t"])  # each mask its own memory
+        np.testing.assert_array_equal(elapsed, k + 1)
+        np.testing.assert_array_equal(trunc, k + 1 >= 2)
+        assert not reset.any() and final is None and not pending.any()
+    for kwargs, error, name in [
+        ({"elapsed": np.zeros(4, np.int32)}, TypeError, "elapsed"),
+        ({"elapsed": np.zeros(3, np.int64)}, ValueError, "elapsed"),
+        ({"pending": np.zeros(4, np.int64)}, TypeError, "pending"),
+        ({"autoreset": "Sometimes"}, ValueError, "autoreset"),
+        ({"max_episode_steps": 0}, ValueError, "max_episode_steps"),
+    ]:
+        args = {"elapsed": elapsed, "pending": pending, **kwargs}
+        with pytest.raises(error, match=name):
+            b.step_episodes(actions, **args)
+    ro = np.zeros(4, np.int64)
+    ro.flags.writeable = False
+    with pytest.raises(ValueError, match="elapsed"):
+        b.step_episodes(actions, ro, pending)

@@ -14,7 +14,11 @@ from stepladder_env.sb3 import StepladderVecEnv
 
 def make_vec_env(env_id: str, num_envs: int, seed: int, num_threads: int | None,
                  max_episode_steps: int, options: dict[str, Any]) -> StepladderVecEnv:
-    """The SB3 VecEnv of `env_id` with `options` over its task defaults."""
+    """The SB3 VecEnv of `env_id` with `options` over its task defaults, in the lean info mode
+    unless `options` says otherwise: training reads the infos of ended envs only (SB3's
+    rollouts, VecMonitor, the residual wrapper), and the lean dicts of those are the full
+    mode's, so a run is the same bit for bit."""
+    options = {"info_mode": "lean", **options}
     return StepladderVecEnv(env_id, num_envs, seed, max_episode_steps=max_episode_steps,
                             num_threads=num_threads, **options)
 
