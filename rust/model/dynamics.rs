@@ -242,7 +242,13 @@ pub fn hip_jacobian(p: &Params, a: &Angles) -> Matrix2x5<f64> {
 
 /// Kinetic energy ½ q̇ᵀ D q̇ [J].
 pub fn kinetic_energy(p: &Params, q: &Vector5<f64>, qd: &Vector5<f64>) -> f64 {
-    0.5 * qd.dot(&(mass_matrix(p, &Angles::of(q)) * qd))
+    kinetic_energy_of(&mass_matrix(p, &Angles::of(q)), qd)
+}
+
+/// T = ½ q̇ᵀ D q̇ with the mass matrix D of the state already at hand.
+#[inline]
+pub fn kinetic_energy_of(d: &Matrix5<f64>, qd: &Vector5<f64>) -> f64 {
+    0.5 * qd.dot(&(d * qd))
 }
 
 /// Potential energy V = g Σ m y_COM [J] (zero at y = 0 of the world frame).

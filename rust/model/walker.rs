@@ -9,8 +9,8 @@ use super::contact::{
 };
 use super::decorator::Decorator;
 use super::dynamics::{
-    hip_jacobian, kinetic_energy, mass_matrix, points, potential_energy, u_prime, DecoratorMount,
-    Ground,
+    hip_jacobian, kinetic_energy, kinetic_energy_of, mass_matrix, points, potential_energy,
+    u_prime, DecoratorMount, Ground,
 };
 use super::params::Params;
 use super::trig::Angles;
@@ -844,18 +844,26 @@ impl Walker {
                 }
             }
         }
-        let ke_minus = kinetic_energy(p, &q, &qd_m);
-        let mut fail_event = Event::continuous(
-            EventKind::Failure(Failure::Painleve),
-            t,
-            striking,
-            mode.feet,
-            mode.feet,
-            ke_minus,
-        )
-        .at(self, x);
+        let d = mass_matrix(p, &ang);
+        let ke_minus = kinetic_energy_of(&d, &qd_m);
+        let feet_s = self.feet_along(x);
+        // The failure's event, built only when one happens.
+        let fail = |f: Failure| {
+            let event = Event {
+                feet_s,
+                ..Event::continuous(
+                    EventKind::Failure(f),
+                    t,
+                    striking,
+                    mode.feet,
+                    mode.feet,
+                    ke_minus,
+                )
+            };
+            Err(Box::new((f, event)))
+        };
         if ambiguous {
-            return Err(Box::new((Failure::Painleve, fail_event)));
+            return fail(Failure::Painleve);
         }
         let mut violation = false;
         let (mut feet, mut sol) = match (chosen, slip_only, self.opts.contact) {
@@ -870,11 +878,8 @@ impl Walker {
             // frictionless, a consistent set always exists (the Delassus matrix is positive
             // definite), so it is the sticking rows that fail: the foot would have to slide
             // (MODEL.md §3), not a Painlevé case.
-            (None, _, ContactModel::Stick) => {
-                fail_event.kind = EventKind::Failure(Failure::Slip);
-                return Err(Box::new((Failure::Slip, fail_event)));
-            }
-            _ => return Err(Box::new((Failure::Painleve, fail_event))),
+            (None, _, ContactModel::Stick) => return fail(Failure::Slip),
+            _ => return fail(Failure::Painleve),
         };
         // Zeno rest: a foot that was on the ground, or is striking it, and would leave slower
         // than zeno_speed is kept down (MODEL.md §4). The striking foot counts too: rebounding
@@ -959,14 +964,12 @@ impl Walker {
             }
         }
         if !feet[0].on_ground() && !feet[1].on_ground() {
-            fail_event.kind = EventKind::Failure(Failure::Flight);
-            return Err(Box::new((Failure::Flight, fail_event)));
+            return fail(Failure::Flight);
         }
         let mut qd_p = qd_m;
         for i in 0..4 {
             qd_p[i] += sol.qdd_f[i];
         }
-        let d = mass_matrix(p, &ang);
         let drive_impulse: f64 = (0..4).map(|i| d[(4, i)] * sol.qdd_f[i]).sum();
         // The drive's work at the impact: Λ3 (θ̇3 − (θ̇k⁻ + θ̇k⁺)/2), θ̇k = 0 on the hip.
         let reaction_rate = match self.opts.mount.leg() {
@@ -1005,7 +1008,7 @@ impl Walker {
         loss += unprojected - (ke_plus + potential_energy(p, &q_of(&x_new)));
         // The feet that stay have zero normal velocity: acceleration-level complementarity.
         let Some(settled) = self.resolve_contacts(new_mode.feet, t, &x_new, None) else {
-            return Err(Box::new((Failure::Painleve, fail_event)));
+            return fail(Failure::Painleve);
         };
         if settled != new_mode.feet {
             new_mode.feet = settled;
@@ -1017,8 +1020,7 @@ impl Walker {
             self.set_anchors(&mut new_mode, &x_new);
         }
         if !settled[0].on_ground() && !settled[1].on_ground() {
-            fail_event.kind = EventKind::Failure(Failure::Flight);
-            return Err(Box::new((Failure::Flight, fail_event)));
+            return fail(Failure::Flight);
         }
         let event = Event {
             kind: if violation {
@@ -1038,7 +1040,7 @@ impl Walker {
             drive_work: drive_impulse * (x[IX_TH3D] - reaction_rate),
             loss,
             zeno,
-            feet_s: self.feet_along(x),
+            feet_s,
         };
         Ok((x_new, new_mode, event))
     }
