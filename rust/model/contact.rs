@@ -286,6 +286,108 @@ impl KktSystem {
     }
 }
 
+/// The solves of many contact sets on one [`KktSystem`] (an impulsive event tries up to nine
+/// on the same state, MODEL.md §3): every Delassus entry J_r · A⁻¹W_cᵀ and right-hand side
+/// b_r − J_r · A⁻¹r of the rows and force directions the prepared feet can hold, computed
+/// once, so each set costs its m × m solve. The same operations on the same operands as
+/// [`KktSystem::solve`]: the same bits (test).
+pub struct SetSolver<'a> {
+    sys: &'a KktSystem,
+    /// A⁻¹Wᵀ of foot k's force directions: t, n, sliding forward (n − μ t), backward (n + μ t).
+    cols: [[Vector4<f64>; 4]; 2],
+    /// g[2k + axis][4k' + direction] = J_{k,axis} · cols[k'][direction].
+    g: [[f64; 8]; 4],
+    /// b_r − J_r · A⁻¹r per row r = 2k + axis.
+    rhs: [f64; 4],
+}
+
+impl KktSystem {
+    /// The solver of [`SetSolver`] for this system.
+    #[inline]
+    pub fn sets(&self) -> SetSolver<'_> {
+        let mut sets = SetSolver {
+            sys: self,
+            cols: [[Vector4::zeros(); 4]; 2],
+            g: [[0.0; 8]; 4],
+            rhs: [0.0; 4],
+        };
+        let Some((a0, y)) = &self.schur else {
+            return sets;
+        };
+        let prepared = [0, 1].map(|k| self.prepared[k].then_some(k));
+        let ks = prepared.iter().flatten().copied();
+        for k in ks.clone() {
+            let slide = |s: i8| y[k][1] - self.mu * f64::from(s) * y[k][0];
+            sets.cols[k] = [y[k][0], y[k][1], slide(1), slide(-1)];
+        }
+        for k in ks.clone() {
+            for axis in 0..2 {
+                let row = self.rows[k][axis];
+                for kc in ks.clone() {
+                    for d in 0..4 {
+                        sets.g[2 * k + axis][4 * kc + d] = row.dot(&sets.cols[kc][d].transpose());
+                    }
+                }
+                sets.rhs[2 * k + axis] = self.b[k][axis] - row.dot(&a0.transpose());
+            }
+        }
+        sets
+    }
+}
+
+impl SetSolver<'_> {
+    /// [`KktSystem::solve`] for contact states `feet`, from the tables.
+    #[inline]
+    pub fn solve(&self, feet: [Contact; 2]) -> Option<ContactSolution> {
+        let sys = self.sys;
+        debug_assert!((0..2).all(|k| sys.prepared[k] || !feet[k].on_ground()));
+        let Some((a0, _)) = &sys.schur else {
+            return sys.solve(feet);
+        };
+        // Active rows and force directions, in the order of `KktSystem::solve`.
+        let mut row = [0usize; 4];
+        let mut col = [0usize; 4];
+        let mut m = 0;
+        for (k, contact) in feet.iter().enumerate() {
+            let mut push = |axis: usize, d: usize| {
+                (row[m], col[m]) = (2 * k + axis, 4 * k + d);
+                m += 1;
+            };
+            match *contact {
+                Contact::Off => {}
+                Contact::Stick => {
+                    push(0, 0);
+                    push(1, 1);
+                }
+                Contact::Slide(s) => push(1, if s > 0 { 2 } else { 3 }),
+            }
+        }
+        let mut lambda = [Vector2::zeros(); 2];
+        let mut qdd_f = *a0;
+        if m > 0 {
+            let mut g = [[0.0; 4]; 4];
+            let mut lam = [0.0; 4];
+            for i in 0..m {
+                for c in 0..m {
+                    g[i][c] = self.g[row[i]][col[c]];
+                }
+                lam[i] = self.rhs[row[i]];
+            }
+            solve_small(&mut g, &mut lam, m)?;
+            for i in 0..m {
+                qdd_f += self.cols[col[i] / 4][col[i] % 4] * lam[i];
+                lambda[row[i] / 2][row[i] % 2] = lam[i];
+            }
+            for (k, contact) in feet.iter().enumerate() {
+                if let Contact::Slide(s) = *contact {
+                    lambda[k][0] = -sys.mu * f64::from(s) * lambda[k][1];
+                }
+            }
+        }
+        Some(ContactSolution { qdd_f, lambda })
+    }
+}
+
 /// The same KKT system assembled as the module doc writes it (unknowns q̈_f, then (λ_t, λ_n)
 /// per foot; rows of inactive unknowns are the identity) and LU-solved: the readable form,
 /// the fallback for an ill-conditioned D_ff and the tests' reference.
@@ -667,6 +769,65 @@ mod tests {
     /// contact state and for every mount: with a leg mount the dense system's first block is
     /// A = D_ff + e_k D_3f as MODEL.md §8 writes it, the Schur solver's A⁻¹ Sherman–Morrison on
     /// D_ff's Cholesky factor.
+    /// The set solver's tables give the bits of the system's own solve, for every contact set,
+    /// mount and subset of prepared feet.
+    #[test]
+    fn set_solver_is_the_solve_bit_for_bit() {
+        let mut rng = crate::rng::Rng::new(5);
+        let mut r = || rng.symmetric();
+        let states = [
+            Contact::Off,
+            Contact::Stick,
+            Contact::Slide(1),
+            Contact::Slide(-1),
+        ];
+        let bits = |s: &ContactSolution| {
+            let mut v: Vec<u64> = s.qdd_f.iter().map(|x| x.to_bits()).collect();
+            v.extend(s.lambda.iter().flat_map(|l| l.iter().map(|x| x.to_bits())));
+            v
+        };
+        let mut checked = 0;
+        for preset in ["goswami", "stepladder"] {
+            let mut p = Params::preset(preset).unwrap();
+            p.slope = 0.04;
+            let gr = Ground::new(p.slope);
+            for _ in 0..30 {
+                let q = Vector5::new(r(), r(), 0.8 * r(), 0.8 * r(), 1.5 * r());
+                let ang = Angles::of(&q);
+                let d = mass_matrix(&p, &ang);
+                let rhs_r = Vector4::new(r(), r(), r(), r()) * 50.0;
+                let b = [[r(), r()], [r(), r()]];
+                let rows = both_rows(&p, &gr, &ang);
+                for mount in DecoratorMount::ALL {
+                    for prepared in [[true, true], [true, false], [false, true]] {
+                        let sys = KktSystem::with_mount(
+                            leading_block(&d),
+                            MountRow::of(mount, &d),
+                            rows,
+                            p.mu,
+                            rhs_r,
+                            b,
+                            prepared,
+                        );
+                        let sets = sys.sets();
+                        for f0 in states {
+                            for f1 in states {
+                                let feet = [f0, f1];
+                                if (0..2).any(|k| feet[k].on_ground() && !prepared[k]) {
+                                    continue;
+                                }
+                                let (a, b) = (sys.solve(feet), sets.solve(feet));
+                                assert_eq!(a.as_ref().map(bits), b.as_ref().map(bits), "{feet:?}");
+                                checked += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 1000, "{checked}");
+    }
+
     #[test]
     fn schur_solver_matches_the_dense_kkt_system() {
         let mut rng = crate::rng::Rng::new(3);

@@ -774,7 +774,8 @@ impl Walker {
             EventKind::HipImpulse
         };
         // One factored system for every staying set tried below.
-        let impulses = impulse_system(p, gr, &ang, &qd_m, hip_impulse, candidate, self.opts.mount);
+        let system = impulse_system(p, gr, &ang, &qd_m, hip_impulse, candidate, self.opts.mount);
+        let impulses = system.sets();
         let mut slip_only: Option<[Contact; 2]> = None;
         let mut chosen: Option<([Contact; 2], ContactSolution)> = None;
         let mut chosen_size = 0;
