@@ -14,7 +14,7 @@ use super::dynamics::{
 };
 use super::params::Params;
 use super::trig::Angles;
-use crate::hybrid::{GuardSet, HybridSystem, Jump};
+use crate::hybrid::{same_bits, GuardSet, HybridSystem, Jump};
 
 /// Dimension of the continuous state x.
 pub const NX: usize = 13;
@@ -445,7 +445,11 @@ impl Walker {
 
     /// Positions of feet A and B along the slope, s = t·p [m].
     pub fn feet_along(&self, x: &[f64; NX]) -> [f64; 2] {
-        let ang = angles(x);
+        self.feet_along_at(x, &angles(x))
+    }
+
+    /// [`Walker::feet_along`] with the trigonometry of x's angles at hand.
+    fn feet_along_at(&self, x: &[f64; NX], ang: &Angles) -> [f64; 2] {
         let l = self.params.l();
         let foot_a = Vector2::new(x[0], x[1]);
         let foot_b = foot_a + l * (ang.u(0) - ang.u(1));
@@ -847,7 +851,7 @@ impl Walker {
         }
         let d = mass_matrix(p, &ang);
         let ke_minus = kinetic_energy_of(&d, &qd_m);
-        let feet_s = self.feet_along(x);
+        let feet_s = self.feet_along_at(x, &ang);
         // The failure's event, built only when one happens.
         let fail = |f: Failure| {
             let event = Event {
@@ -999,14 +1003,21 @@ impl Walker {
             new_mode.violating[k] = false;
         }
         self.set_anchors(&mut new_mode, &x_new);
-        let unprojected = self.kinetic(&x_new) + potential_energy(p, &q_of(&x_new));
-        self.project(&new_mode, t, &mut x_new);
+        // Until the projection x_new has x's angles: its energies from D and q at hand.
+        let v_minus = potential_energy(p, &q);
+        let unprojected = kinetic_energy_of(&d, &qd_of(&x_new)) + v_minus;
+        self.project_at(&new_mode, t, &mut x_new, Some(&ang));
         // A grazing touchdown is located at h = −sink_depth (MODEL.md §4), so putting the feet
         // back on the ground lifts the mechanism by up to that depth. The energy of that
         // projection (≤ M g sink_depth, 3e-8 J on the stepladder) is booked with the event's
         // loss: unbooked, it broke the ledger identity by that much per grazing touchdown.
-        let ke_plus = self.kinetic(&x_new);
-        loss += unprojected - (ke_plus + potential_energy(p, &q_of(&x_new)));
+        let q_plus = q_of(&x_new);
+        let (ke_plus, v_plus) = if same_bits(&q_plus.into(), &q.into()) {
+            (kinetic_energy_of(&d, &qd_of(&x_new)), v_minus)
+        } else {
+            (self.kinetic(&x_new), potential_energy(p, &q_plus))
+        };
+        loss += unprojected - (ke_plus + v_plus);
         // The feet that stay have zero normal velocity: acceleration-level complementarity.
         let Some(settled) = self.resolve_contacts(new_mode.feet, t, &x_new, None) else {
             return fail(Failure::Painleve);
