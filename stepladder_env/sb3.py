@@ -18,8 +18,12 @@ Info modes (``info_mode=``): ``"full"`` (default) gives every env its info dict 
 that ended in the step (the same entries, with ``terminal_observation`` and
 ``TimeLimit.truncated``), and an empty dict for the others: what SB3 itself reads (its
 ``VecMonitor``, ``VecNormalize`` and the rollout collection touch ``infos[i]`` of ended envs
-only). In both modes the step's whole info is in :attr:`StepladderVecEnv.step_info`, one
-(N,) array per entry, as the Rust batch returned it.
+only); ``training`` uses it. In both modes the step's whole info is in
+:attr:`StepladderVecEnv.step_info`, one (N,) array per entry, built from the last step's
+outputs when asked for.
+
+The step, its time limit, the same-step resets and the info dicts are one Rust call
+(``_core.TaskBatch.step_sb3``): no numpy bookkeeping between the batch step and SB3.
 """
 
 from __future__ import annotations
