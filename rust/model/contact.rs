@@ -765,61 +765,69 @@ pub fn foot_acceleration(
 #[cfg(test)]
 mod tests {
     use super::*;
-    /// The Schur solver equals the dense 8 × 8 system as the module doc writes it, in every
-    /// contact state and for every mount: with a leg mount the dense system's first block is
-    /// A = D_ff + e_k D_3f as MODEL.md §8 writes it, the Schur solver's A⁻¹ Sherman–Morrison on
-    /// D_ff's Cholesky factor.
+    const STATES: [Contact; 4] = [
+        Contact::Off,
+        Contact::Stick,
+        Contact::Slide(1),
+        Contact::Slide(-1),
+    ];
+
+    /// A random state's contact system: parameters, mass matrix D, the feet's rows, the first
+    /// block's right-hand side and the rows'.
+    type System = (
+        Params,
+        Matrix5<f64>,
+        [[RowVector4<f64>; 2]; 2],
+        Vector4<f64>,
+        [[f64; 2]; 2],
+    );
+
+    /// `per_preset` random systems of each of Goswami's and the stepladder's parameters.
+    fn random_systems(seed: u64, per_preset: usize) -> Vec<System> {
+        let mut rng = crate::rng::Rng::new(seed);
+        let mut r = || rng.symmetric();
+        let mut out = Vec::new();
+        for preset in ["goswami", "stepladder"] {
+            let mut p = Params::preset(preset).unwrap();
+            p.slope = 0.04;
+            let gr = Ground::new(p.slope);
+            for _ in 0..per_preset {
+                let q = Vector5::new(r(), r(), 0.8 * r(), 0.8 * r(), 1.5 * r());
+                let ang = Angles::of(&q);
+                let rhs_r = Vector4::new(r(), r(), r(), r()) * 50.0;
+                let b = [[r(), r()], [r(), r()]];
+                out.push((p, mass_matrix(&p, &ang), both_rows(&p, &gr, &ang), rhs_r, b));
+            }
+        }
+        out
+    }
+
     /// The set solver's tables give the bits of the system's own solve, for every contact set,
     /// mount and subset of prepared feet.
     #[test]
     fn set_solver_is_the_solve_bit_for_bit() {
-        let mut rng = crate::rng::Rng::new(5);
-        let mut r = || rng.symmetric();
-        let states = [
-            Contact::Off,
-            Contact::Stick,
-            Contact::Slide(1),
-            Contact::Slide(-1),
-        ];
         let bits = |s: &ContactSolution| {
             let mut v: Vec<u64> = s.qdd_f.iter().map(|x| x.to_bits()).collect();
             v.extend(s.lambda.iter().flat_map(|l| l.iter().map(|x| x.to_bits())));
             v
         };
         let mut checked = 0;
-        for preset in ["goswami", "stepladder"] {
-            let mut p = Params::preset(preset).unwrap();
-            p.slope = 0.04;
-            let gr = Ground::new(p.slope);
-            for _ in 0..30 {
-                let q = Vector5::new(r(), r(), 0.8 * r(), 0.8 * r(), 1.5 * r());
-                let ang = Angles::of(&q);
-                let d = mass_matrix(&p, &ang);
-                let rhs_r = Vector4::new(r(), r(), r(), r()) * 50.0;
-                let b = [[r(), r()], [r(), r()]];
-                let rows = both_rows(&p, &gr, &ang);
-                for mount in DecoratorMount::ALL {
-                    for prepared in [[true, true], [true, false], [false, true]] {
-                        let sys = KktSystem::with_mount(
-                            leading_block(&d),
-                            MountRow::of(mount, &d),
-                            rows,
-                            p.mu,
-                            rhs_r,
-                            b,
-                            prepared,
-                        );
-                        let sets = sys.sets();
-                        for f0 in states {
-                            for f1 in states {
-                                let feet = [f0, f1];
-                                if (0..2).any(|k| feet[k].on_ground() && !prepared[k]) {
-                                    continue;
-                                }
-                                let (a, b) = (sys.solve(feet), sets.solve(feet));
-                                assert_eq!(a.as_ref().map(bits), b.as_ref().map(bits), "{feet:?}");
-                                checked += 1;
+        for (p, d, rows, rhs_r, b) in random_systems(5, 30) {
+            for mount in DecoratorMount::ALL {
+                for prepared in [[true, true], [true, false], [false, true]] {
+                    let m = MountRow::of(mount, &d);
+                    let sys =
+                        KktSystem::with_mount(leading_block(&d), m, rows, p.mu, rhs_r, b, prepared);
+                    let sets = sys.sets();
+                    for f0 in STATES {
+                        for f1 in STATES {
+                            let feet = [f0, f1];
+                            if (0..2).any(|k| feet[k].on_ground() && !prepared[k]) {
+                                continue;
                             }
+                            let (a, b) = (sys.solve(feet), sets.solve(feet));
+                            assert_eq!(a.as_ref().map(bits), b.as_ref().map(bits), "{feet:?}");
+                            checked += 1;
                         }
                     }
                 }
@@ -828,61 +836,45 @@ mod tests {
         assert!(checked > 1000, "{checked}");
     }
 
+    /// The Schur solver equals the dense 8 × 8 system as the module doc writes it, in every
+    /// contact state and for every mount: with a leg mount the dense system's first block is
+    /// A = D_ff + e_k D_3f as MODEL.md §8 writes it, the Schur solver's A⁻¹ Sherman–Morrison on
+    /// D_ff's Cholesky factor.
     #[test]
     fn schur_solver_matches_the_dense_kkt_system() {
-        let mut rng = crate::rng::Rng::new(3);
-        let mut r = || rng.symmetric();
-        let states = [
-            Contact::Off,
-            Contact::Stick,
-            Contact::Slide(1),
-            Contact::Slide(-1),
-        ];
         let mut checked = 0;
-        for preset in ["goswami", "stepladder"] {
-            let mut p = Params::preset(preset).unwrap();
-            p.slope = 0.04;
-            let gr = Ground::new(p.slope);
-            for _ in 0..40 {
-                let q = Vector5::new(r(), r(), 0.8 * r(), 0.8 * r(), 1.5 * r());
-                let ang = Angles::of(&q);
-                let d = mass_matrix(&p, &ang);
-                let d_ff = leading_block(&d);
-                let rhs_r = Vector4::new(r(), r(), r(), r()) * 50.0;
-                let b = [[r(), r()], [r(), r()]];
-                let rows = both_rows(&p, &gr, &ang);
-                for mount in DecoratorMount::ALL {
-                    let m = MountRow::of(mount, &d);
-                    let mut a = d_ff;
-                    if let Some(m) = m {
-                        for c in 0..4 {
-                            a[(m.k, c)] += d[(4, c)];
-                        }
+        for (p, d, rows, rhs_r, b) in random_systems(3, 40) {
+            let d_ff = leading_block(&d);
+            for mount in DecoratorMount::ALL {
+                let m = MountRow::of(mount, &d);
+                let mut a = d_ff;
+                if let Some(m) = m {
+                    for c in 0..4 {
+                        a[(m.k, c)] += d[(4, c)];
                     }
-                    for f0 in states {
-                        for f1 in states {
-                            let feet = [f0, f1];
-                            let fast =
-                                KktSystem::with_mount(d_ff, m, rows, p.mu, rhs_r, b, [true; 2])
-                                    .solve(feet)
-                                    .unwrap();
-                            let slow = solve_kkt_dense(&a, &rows, feet, p.mu, &rhs_r, &b).unwrap();
-                            let scale = 1.0 + slow.qdd_f.norm();
+                }
+                for f0 in STATES {
+                    for f1 in STATES {
+                        let feet = [f0, f1];
+                        let fast = KktSystem::with_mount(d_ff, m, rows, p.mu, rhs_r, b, [true; 2])
+                            .solve(feet)
+                            .unwrap();
+                        let slow = solve_kkt_dense(&a, &rows, feet, p.mu, &rhs_r, &b).unwrap();
+                        let scale = 1.0 + slow.qdd_f.norm();
+                        assert!(
+                            (fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale,
+                            "{feet:?} {mount:?}"
+                        );
+                        for k in 0..2 {
+                            let ls = slow.lambda[k];
                             assert!(
-                                (fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale,
-                                "{feet:?} {mount:?}"
+                                (fast.lambda[k] - ls).norm() < 1e-9 * (1.0 + ls.norm()),
+                                "{feet:?} {mount:?} λ{k}: {} vs {}",
+                                fast.lambda[k],
+                                ls
                             );
-                            for k in 0..2 {
-                                let ls = slow.lambda[k];
-                                assert!(
-                                    (fast.lambda[k] - ls).norm() < 1e-9 * (1.0 + ls.norm()),
-                                    "{feet:?} {mount:?} λ{k}: {} vs {}",
-                                    fast.lambda[k],
-                                    ls
-                                );
-                            }
-                            checked += 1;
                         }
+                        checked += 1;
                     }
                 }
             }
