@@ -259,31 +259,47 @@ impl KktSystem {
                 }
             }
         }
-        let mut lambda = [Vector2::zeros(); 2];
-        let mut qdd_f = *a0;
-        if m > 0 {
-            let mut g = [[0.0; 4]; 4];
-            let mut lam = [0.0; 4];
-            for i in 0..m {
-                for c in 0..m {
-                    g[i][c] = j[i].dot(&yw[c].transpose());
-                }
-                lam[i] = rhs_b[i] - j[i].dot(&a0.transpose());
+        let mut g = [[0.0; 4]; 4];
+        let mut lam = [0.0; 4];
+        for i in 0..m {
+            for c in 0..m {
+                g[i][c] = j[i].dot(&yw[c].transpose());
             }
-            solve_small(&mut g, &mut lam, m)?;
-            for i in 0..m {
-                qdd_f += yw[i] * lam[i];
-                let (k, axis) = slot[i];
-                lambda[k][axis] = lam[i];
-            }
-            for (k, contact) in feet.iter().enumerate() {
-                if let Contact::Slide(s) = *contact {
-                    lambda[k][0] = -mu * f64::from(s) * lambda[k][1];
-                }
+            lam[i] = rhs_b[i] - j[i].dot(&a0.transpose());
+        }
+        schur_finish(a0, g, lam, m, |i| (yw[i], slot[i]), feet, mu)
+    }
+}
+
+/// The end of a Schur solve: G λ = b − J A⁻¹r over the m active rows (`g`, `lam`), then
+/// q̈_f = A⁻¹r + Σ_i A⁻¹W_iᵀ λ_i and each foot's (λ_t, λ_n), a sliding foot's λ_t = −μ s λ_n.
+/// `active(i)`: row i's A⁻¹W_iᵀ and (foot, t or n).
+#[inline]
+fn schur_finish(
+    a0: &Vector4<f64>,
+    mut g: [[f64; 4]; 4],
+    mut lam: [f64; 4],
+    m: usize,
+    active: impl Fn(usize) -> (Vector4<f64>, (usize, usize)),
+    feet: [Contact; 2],
+    mu: f64,
+) -> Option<ContactSolution> {
+    let mut lambda = [Vector2::zeros(); 2];
+    let mut qdd_f = *a0;
+    if m > 0 {
+        solve_small(&mut g, &mut lam, m)?;
+        for i in 0..m {
+            let (yw, (k, axis)) = active(i);
+            qdd_f += yw * lam[i];
+            lambda[k][axis] = lam[i];
+        }
+        for (k, contact) in feet.iter().enumerate() {
+            if let Contact::Slide(s) = *contact {
+                lambda[k][0] = -mu * f64::from(s) * lambda[k][1];
             }
         }
-        Some(ContactSolution { qdd_f, lambda })
     }
+    Some(ContactSolution { qdd_f, lambda })
 }
 
 /// The solves of many contact sets on one [`KktSystem`] (an impulsive event tries up to nine
@@ -362,29 +378,19 @@ impl SetSolver<'_> {
                 Contact::Slide(s) => push(1, if s > 0 { 2 } else { 3 }),
             }
         }
-        let mut lambda = [Vector2::zeros(); 2];
-        let mut qdd_f = *a0;
-        if m > 0 {
-            let mut g = [[0.0; 4]; 4];
-            let mut lam = [0.0; 4];
-            for i in 0..m {
-                for c in 0..m {
-                    g[i][c] = self.g[row[i]][col[c]];
-                }
-                lam[i] = self.rhs[row[i]];
+        let mut g = [[0.0; 4]; 4];
+        let mut lam = [0.0; 4];
+        for i in 0..m {
+            for c in 0..m {
+                g[i][c] = self.g[row[i]][col[c]];
             }
-            solve_small(&mut g, &mut lam, m)?;
-            for i in 0..m {
-                qdd_f += self.cols[col[i] / 4][col[i] % 4] * lam[i];
-                lambda[row[i] / 2][row[i] % 2] = lam[i];
-            }
-            for (k, contact) in feet.iter().enumerate() {
-                if let Contact::Slide(s) = *contact {
-                    lambda[k][0] = -sys.mu * f64::from(s) * lambda[k][1];
-                }
-            }
+            lam[i] = self.rhs[row[i]];
         }
-        Some(ContactSolution { qdd_f, lambda })
+        let active = |i: usize| {
+            let (r, c) = (row[i], col[i]);
+            (self.cols[c / 4][c % 4], (r / 2, r % 2))
+        };
+        schur_finish(a0, g, lam, m, active, feet, sys.mu)
     }
 }
 
