@@ -61,16 +61,18 @@ def measure(num_envs: int = 1024, threads: int = 2, rounds: int = 15, steps: int
             actions = [rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
                        for _ in range(steps)]
             batch = env.unwrapped._batch
+            flags = []  # counted after the timed loop: the benchmark's own work, not the env's
             rust0 = batch.step_seconds
             t0 = time.perf_counter()
             for a in actions:
                 _, _, terminated, truncated, _ = env.step(a)
-                ended[label] += int(terminated.sum() + truncated.sum()) if r else 0
+                flags.append((terminated, truncated))
             dt = time.perf_counter() - t0
             if r:
                 per_round[label].append(dt / (steps * num_envs))
                 call_s[label] += dt
                 rust_s[label] += batch.step_seconds - rust0
+                ended[label] += sum(int(te.sum() + tr.sum()) for te, tr in flags)
     for env in envs.values():
         env.close()
     ref = np.array(per_round["compass"])
