@@ -133,27 +133,16 @@ impl TaskBatch {
     /// One control step of every env: actions (N × act_dim, row-major) in, observations
     /// (N × obs_dim) and per-env step outputs out.
     pub fn step(&mut self, actions: &[f64], obs: &mut [f32], out: &mut [StepOut]) {
-        self.step_or_reset(actions, None, obs, out);
+        self.step_then(actions, None, obs, out, |_, _| {});
     }
 
     /// [`TaskBatch::step`], except that the envs flagged in `reset` are reset instead (their
     /// actions ignored; [`TaskEnv::reset_observe`]), on the same worker threads: a vector
     /// env's next-step autoreset in one call. Bit for bit the step, then
     /// [`TaskBatch::reset`] of those envs (a step from an ended episode changes nothing the
-    /// reset keeps).
-    pub fn step_or_reset(
-        &mut self,
-        actions: &[f64],
-        reset: Option<&[bool]>,
-        obs: &mut [f32],
-        out: &mut [StepOut],
-    ) {
-        self.step_then(actions, reset, obs, out, |_, _| {});
-    }
-
-    /// [`TaskBatch::step_or_reset`], calling `then(range, outputs)` for each range of envs on
-    /// the thread that stepped them, right after, while their outputs are in its cache (the
-    /// bindings copy them into numpy's columns there instead of in a serial pass after).
+    /// reset keeps). `then(range, outputs)` is called for each range of envs on the thread
+    /// that stepped them, right after, while their outputs are in its cache (the bindings copy
+    /// them into numpy's columns there instead of in a serial pass after).
     pub fn step_then(
         &mut self,
         actions: &[f64],

@@ -57,7 +57,7 @@ pub struct EpisodeOut<'a> {
 
 /// One control step of every env with the episode bookkeeping of `mode`.
 ///
-/// Bit for bit what the Python vector envs did around [`TaskBatch::step_or_reset`]: a reset
+/// Bit for bit what the Python vector envs did around [`TaskBatch::step_then`]: a reset
 /// env's counter restarts at 0, a stepped env's counts the step, and a reset env has reward 0
 /// and neither flag (its [`StepOut`] is the fresh state's).
 ///
@@ -92,16 +92,15 @@ pub fn step(
         }
         let ended = out[i].terminated || eo.truncated[i];
         ep.pending[i] = mode == Autoreset::NextStep && ended;
-        if mode == Autoreset::SameStep {
-            eo.reset[i] = ended;
+        if mode == Autoreset::SameStep && ended {
+            // Reset below, after the step's observations are kept.
+            eo.reset[i] = true;
+            ep.elapsed[i] = 0;
         }
     }
     if mode == Autoreset::SameStep && eo.reset.iter().any(|&r| r) {
         eo.final_obs.extend_from_slice(obs);
         batch.reset(None, Some(eo.reset), obs);
-        for (e, _) in ep.elapsed.iter_mut().zip(&*eo.reset).filter(|(_, r)| **r) {
-            *e = 0;
-        }
     }
 }
 

@@ -1551,8 +1551,7 @@ pub struct PyTaskBatch {
 
 impl PyTaskBatch {
     /// The step of [`crate::episodes::step`] with the caller's arrays checked, the
-    /// observations written to `obs` (None: the batch's buffer) and the other outputs also to
-    /// `sink`: returns the truncated flags, the reset mask and the observations before
+    /// observations written to `obs` and the other outputs also to `sink`: returns the truncated flags, the reset mask and the observations before
     /// same-step resets.
     #[allow(clippy::type_complexity, clippy::too_many_arguments)]
     fn step_with(
@@ -1563,7 +1562,7 @@ impl PyTaskBatch {
         pending: &mut [bool],
         max_episode_steps: Option<i64>,
         mode: Autoreset,
-        obs: Option<&mut [f32]>,
+        obs: &mut [f32],
         sink: Option<&ColumnSink<'_>>,
     ) -> PyResult<(Vec<bool>, Vec<bool>, Vec<f32>)> {
         let n = self.batch.num_envs();
@@ -1588,7 +1587,6 @@ impl PyTaskBatch {
             final_obs: &mut final_obs,
         };
         let (batch, out) = (&mut self.batch, &mut self.out);
-        let obs = obs.unwrap_or(&mut self.obs);
         let then = |r: Range<usize>, outs: &[StepOut]| {
             if let Some(sink) = sink {
                 sink.write(r, outs);
@@ -1833,16 +1831,12 @@ impl PyTaskBatch {
         Ok(self.obs_array(py))
     }
 
-    /// One control step of every env. Actions (N, act_dim) are clipped to [−1, 1]. `reset`:
-    /// (N,) bool, the envs to reset instead of stepping (a vector env's next-step autoreset in
-    /// the same call; their actions are ignored, their outputs are the fresh state's).
+    /// One control step of every env. Actions (N, act_dim) are clipped to [−1, 1].
     #[allow(clippy::type_complexity)]
-    #[pyo3(signature = (actions, reset=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
-        reset: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(
         Bound<'py, numpy::PyArray2<f32>>,
         Bound<'py, numpy::PyArray1<f64>>,
@@ -1852,16 +1846,13 @@ impl PyTaskBatch {
         let n = self.batch.num_envs();
         let act_dim = self.batch.cfg.act_dim();
         let (acts, _) = f64_array(actions, "actions", &[Some(n), Some(act_dim)])?;
-        let reset = bool_mask(py, reset, n, "reset")?;
         let mut arrays = StepArrays::new(py, n, self.batch.cfg.obs_dim());
         {
             // SAFETY: the arrays are fresh; the slices end with this block.
             let (obs, sink) = unsafe { arrays.lend() };
             let (batch, out) = (&mut self.batch, &mut self.out);
             let t0 = std::time::Instant::now();
-            py.detach(|| {
-                batch.step_then(&acts, reset.as_deref(), obs, out, |r, o| sink.write(r, o))
-            });
+            py.detach(|| batch.step_then(&acts, None, obs, out, |r, o| sink.write(r, o)));
             self.step_seconds += t0.elapsed().as_secs_f64();
         }
         let info = arrays.info(py, None)?;
@@ -1915,7 +1906,7 @@ impl PyTaskBatch {
             pending,
             max_episode_steps,
             mode,
-            Some(obs),
+            obs,
             Some(&sink),
         )?;
         drop(sink);
@@ -1981,7 +1972,7 @@ impl PyTaskBatch {
             &mut pending,
             max_episode_steps,
             Autoreset::SameStep,
-            Some(obs_mem),
+            obs_mem,
             None,
         )?;
         let infos = PyList::empty(py);

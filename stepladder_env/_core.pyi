@@ -242,12 +242,10 @@ class TaskBatch:
         """Resets the masked envs (all if None), reseeding those given seeds (N,) uint64;
         returns every env's observation (N, obs_dim)."""
     def step(
-        self, actions: ArrayLike, reset: ArrayLike | None = None
+        self, actions: ArrayLike
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], dict[str, NDArray[Any]]]:
         """One control step of every env. Actions (N, act_dim) are clipped to [−1, 1].
-        ``reset`` (N,) bool: envs reset instead of stepped, in the same call (a vector env's
-        next-step autoreset; their actions are ignored, their outputs describe the fresh
-        state, with zero reward). Returns (obs, reward, terminated, info)."""
+        Returns (obs, reward, terminated, info)."""
     def step_episodes(
         self,
         actions: ArrayLike,

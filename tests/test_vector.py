@@ -220,19 +220,22 @@ def test_bad_arguments_name_the_argument(kwargs, error, name):
 
 @pytest.mark.parametrize("env_id", ["StepladderImpulse-v0", "StepladderDecorator-v1"])
 def test_step_with_reset_is_the_step_then_the_reset(env_id):
-    """`TaskBatch.step(actions, reset)` (the native env's next-step autoreset in one call, on
-    the worker threads) gives, bit for bit, what the step followed by `reset(None, mask)` of
-    those envs gave: observations, states and the next steps, over many episodes."""
+    """`TaskBatch.step_episodes` with the next-step autoreset (the native env's, in one call,
+    on the worker threads) gives, bit for bit, what the step followed by `reset(None, mask)`
+    of those envs gave: observations, states and the next steps, over many episodes."""
     config = gym.make_vec(env_id, num_envs=1).unwrapped.config
     fused, split = (_core.TaskBatch(config, 64, 7, 2) for _ in range(2))
     fused.reset(None, None)
     split.reset(None, None)
     rng = np.random.default_rng(1)
-    ended = np.zeros(64, bool)
+    elapsed, pending = np.zeros(64, np.int64), np.zeros(64, bool)
     resets = 0
     for _ in range(40):
         actions = rng.uniform(-1, 1, (64, fused.act_dim))
-        obs_f, reward_f, term_f, info_f = fused.step(actions, ended if ended.any() else None)
+        ended = pending.copy()
+        obs_f, reward_f, term_f, _, info_f, reset, _ = fused.step_episodes(
+            actions, elapsed, pending, None, "NextStep")
+        np.testing.assert_array_equal(reset, ended)
         obs_s, reward_s, term_s, _ = split.step(actions)
         if ended.any():
             obs_s[ended] = split.reset(None, ended)[ended]
@@ -244,13 +247,9 @@ def test_step_with_reset_is_the_step_then_the_reset(env_id):
         np.testing.assert_array_equal(reward_f[keep], reward_s[keep])
         np.testing.assert_array_equal(term_f[keep], term_s[keep])
         np.testing.assert_array_equal(fused.get_state(), split.get_state())
+        np.testing.assert_array_equal(pending, term_f & keep)
         resets += int(ended.sum())
-        ended = term_f & keep
     assert resets >= 20
-    with pytest.raises(ValueError, match="reset"):
-        fused.step(np.zeros((64, fused.act_dim)), np.zeros(3, bool))
-    with pytest.raises(TypeError, match="reset"):
-        fused.step(np.zeros((64, fused.act_dim)), np.zeros(64))
 
 
 def test_dop853_is_an_option_of_every_env():
