@@ -468,6 +468,7 @@ impl Integrator {
         (rtol, atol, h_max): (f64, f64, f64),
         dense: &mut Dense<N>,
     ) -> Result<(f64, [f64; N]), StepError> {
+        let (q_from, q_unit) = self.quadratures;
         let n = const {
             if W < N {
                 W
@@ -521,7 +522,8 @@ impl Integrator {
                 };
                 let (b, d5, d3) = (w(&B), w(&E5), w(&E3));
                 y[i] = x[i] + h * b;
-                let sc = atol + rtol * x[i].abs().max(y[i].abs());
+                let a = if i < q_from { atol } else { atol * q_unit };
+                let sc = a + rtol * x[i].abs().max(y[i].abs());
                 e5 += (d5 / sc) * (d5 / sc);
                 e3 += (d3 / sc) * (d3 / sc);
             }

@@ -68,6 +68,10 @@ pub struct Integrator {
     /// evaluations; bit-identical to recomputing, since the flow is a pure function of
     /// (t, x) until [`Integrator::invalidate`] says it changed).
     pub(super) fsal: Option<Fsal>,
+    /// Components from `quadratures.0` on are quadratures measured in units of
+    /// `quadratures.1`: their absolute tolerance is atol times that unit
+    /// ([`crate::hybrid::HybridSystem::quadratures`]). (N, 1): none.
+    pub quadratures: (usize, f64),
 }
 
 /// Largest state the FSAL cache holds.
@@ -178,6 +182,7 @@ impl Integrator {
             h_next,
             evaluations: 0,
             fsal: None,
+            quadratures: (usize::MAX, 1.0),
         }
     }
 
@@ -384,6 +389,7 @@ impl Integrator {
             }
         };
         let h_min = 1e-14 * (1.0 + t.abs());
+        let (q_from, q_unit) = self.quadratures;
         let k1 = self.first_stage(f, t, x)?;
         let mut h = self.h_next.min(h_max);
         loop {
@@ -412,7 +418,8 @@ impl Integrator {
             for i in 0..n {
                 let e = h
                     * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
-                let sc = atol + rtol * x[i].abs().max(y[i].abs());
+                let a = if i < q_from { atol } else { atol * q_unit };
+                let sc = a + rtol * x[i].abs().max(y[i].abs());
                 err2 += (e / sc) * (e / sc);
             }
             let err = (err2 / N as f64).sqrt();

@@ -130,6 +130,14 @@ pub trait HybridSystem<const N: usize> {
         None
     }
 
+    /// Quadratures (from, unit): the components x[i], i ≥ from, are integrals of the flow that
+    /// feed no flow or guard (the walker's energy ledger), in a unit of their own: the error
+    /// test takes their absolute tolerance as atol · unit, where the other components' is
+    /// atol in their (SI) units. Default: none.
+    fn quadratures(&self) -> Option<(usize, f64)> {
+        None
+    }
+
     /// The guards active in `mode`.
     fn guards(&self, mode: &Self::Mode) -> GuardSet<Self::Guard>;
 

@@ -96,6 +96,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     mut on_event: impl FnMut(S::Record) -> bool,
 ) -> Stop {
     let mut events = 0usize;
+    integ.quadratures = sys.quadratures().unwrap_or((N, 1.0));
     let mut g0 = [0.0; MAX_GUARDS];
     let mut g1 = [0.0; MAX_GUARDS];
     let mut dense = Dense::default();

@@ -19,6 +19,7 @@
 
 use nalgebra::{Matrix4, Matrix5, RowVector4, SMatrix, SVector, Vector2, Vector4, Vector5};
 
+use super::anchored::solve_anchored;
 use super::dynamics::{
     coriolis, foot_bias, foot_jacobian, gravity, mass_matrix, DecoratorMount, Ground,
 };
@@ -583,7 +584,7 @@ pub fn accelerations(
         [Contact::Stick, Contact::Stick] => {
             return rigid_arch(p, ground, ang, qd, theta3_dd, mount)
         }
-        _ => return accelerations_kkt(p, ground, ang, qd, theta3_dd, feet, mount),
+        _ => return accelerations_anchored(p, ground, ang, qd, theta3_dd, feet, mount),
     };
     let sw = 1 - stance;
     let ss = single_support(
@@ -667,29 +668,82 @@ pub fn accelerations_kkt(
     feet: [Contact; 2],
     mount: DecoratorMount,
 ) -> Option<(ContactSolution, f64)> {
-    let d = mass_matrix(p, ang);
-    let h = coriolis(p, ang, qd);
-    let g = gravity(p, ang);
-    let mut r = Vector4::from_fn(|i, _| -d[(i, 4)] * theta3_dd - h[i] - g[i]);
-    let mount_row = MountRow::of(mount, &d);
-    if let Some(m) = mount_row {
-        r[m.k] -= d[(4, 4)] * theta3_dd + h[4] + g[4];
-    }
+    let f = FlowTerms::new(p, ang, qd, theta3_dd, mount);
     // The constraints' right-hand side −J̇_c q̇ (the feet's bias accelerations).
     let b = [0, 1].map(|k| {
         let bias = foot_bias(p, ang, qd, k);
         [-ground.t.dot(&bias), -ground.n.dot(&bias)]
     });
-    let d_ff = leading_block(&d);
+    let d_ff = leading_block(&f.d);
     let on = feet.map(Contact::on_ground);
-    let sol = KktSystem::with_mount(d_ff, mount_row, both_rows(p, ground, ang), p.mu, r, b, on)
+    let mount_row = MountRow::of(mount, &f.d);
+    let sol = KktSystem::with_mount(d_ff, mount_row, both_rows(p, ground, ang), p.mu, f.r, b, on)
         .solve(feet)?;
-    let mut qdd = Vector5::zeros();
-    qdd.fixed_rows_mut::<4>(0).copy_from(&sol.qdd_f);
-    qdd[4] = theta3_dd;
-    // Q3 = D_3f q̈_f + D_33 θ̈3 + h_3 + G_3
-    let q3 = d.row(4).dot(&qdd.transpose()) + h[4] + g[4];
-    Some((sol, q3))
+    Some((sol, f.q3(&sol.qdd_f, theta3_dd)))
+}
+
+/// The same system solved in foot A's slope frame ([`solve_anchored`]): the flow's path for
+/// the modes without a closed form. Foot A's bias acceleration is zero (it is the origin of
+/// the coordinates), foot B's is −J̇_B q̇.
+pub fn accelerations_anchored(
+    p: &Params,
+    ground: &Ground,
+    ang: &Angles,
+    qd: &Vector5<f64>,
+    theta3_dd: f64,
+    feet: [Contact; 2],
+    mount: DecoratorMount,
+) -> Option<(ContactSolution, f64)> {
+    let f = FlowTerms::new(p, ang, qd, theta3_dd, mount);
+    let bias = foot_bias(p, ang, qd, 1);
+    let b = [[0.0; 2], [-ground.t.dot(&bias), -ground.n.dot(&bias)]];
+    let mut a = leading_block(&f.d);
+    if let Some(m) = MountRow::of(mount, &f.d) {
+        for c in 0..4 {
+            a[(m.k, c)] += m.d3[c];
+        }
+    }
+    let (jt, jn) = slope_rows(p, ground, ang, 1);
+    let sol = solve_anchored(&a, ground, &[jt, jn], feet, p.mu, &f.r, &b)?;
+    Some((sol, f.q3(&sol.qdd_f, theta3_dd)))
+}
+
+/// The flow's mass matrix and first-block right-hand side r = −D_f3 θ̈3 − h_f − G_f (a leg
+/// mount k adds row θ3's −(D_33 θ̈3 + h_3 + G_3) to r_k), with h and G for Q3.
+struct FlowTerms {
+    d: Matrix5<f64>,
+    h: Vector5<f64>,
+    g: Vector5<f64>,
+    r: Vector4<f64>,
+}
+
+impl FlowTerms {
+    #[inline]
+    fn new(
+        p: &Params,
+        ang: &Angles,
+        qd: &Vector5<f64>,
+        theta3_dd: f64,
+        mount: DecoratorMount,
+    ) -> Self {
+        let d = mass_matrix(p, ang);
+        let h = coriolis(p, ang, qd);
+        let g = gravity(p, ang);
+        let mut r = Vector4::from_fn(|i, _| -d[(i, 4)] * theta3_dd - h[i] - g[i]);
+        if let Some(leg) = mount.leg() {
+            r[2 + leg] -= d[(4, 4)] * theta3_dd + h[4] + g[4];
+        }
+        Self { d, h, g, r }
+    }
+
+    /// Q3 = D_3f q̈_f + D_33 θ̈3 + h_3 + G_3.
+    #[inline]
+    fn q3(&self, qdd_f: &Vector4<f64>, theta3_dd: f64) -> f64 {
+        let mut qdd = Vector5::zeros();
+        qdd.fixed_rows_mut::<4>(0).copy_from(qdd_f);
+        qdd[4] = theta3_dd;
+        self.d.row(4).dot(&qdd.transpose()) + self.h[4] + self.g[4]
+    }
 }
 
 /// The plastic impulsive map of MODEL.md §3 for a given staying set `feet` (Off for feet not in
@@ -875,6 +929,50 @@ mod tests {
                             let ls = slow.lambda[k];
                             assert!(
                                 (fast.lambda[k] - ls).norm() < 1e-9 * (1.0 + ls.norm()),
+                                "{feet:?} {mount:?} λ{k}: {} vs {}",
+                                fast.lambda[k],
+                                ls
+                            );
+                        }
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 2 * 40 * 3 * 16);
+    }
+
+    /// The anchored solve (foot A's slope frame) equals the dense 8 × 8 system in every contact
+    /// state, for every mount, with nonzero right-hand sides on both feet's rows.
+    #[test]
+    fn anchored_solve_matches_the_dense_kkt_system() {
+        let mut checked = 0;
+        for (p, d, rows, rhs_r, b) in random_systems(11, 40) {
+            let gr = Ground::new(p.slope);
+            for mount in DecoratorMount::ALL {
+                let mut a = leading_block(&d);
+                if let Some(m) = MountRow::of(mount, &d) {
+                    for c in 0..4 {
+                        a[(m.k, c)] += m.d3[c];
+                    }
+                }
+                for f0 in STATES {
+                    for f1 in STATES {
+                        let feet = [f0, f1];
+                        let fast = super::solve_anchored(&a, &gr, &rows[1], feet, p.mu, &rhs_r, &b)
+                            .unwrap();
+                        let slow = solve_kkt_dense(&a, &rows, feet, p.mu, &rhs_r, &b).unwrap();
+                        let scale = 1.0 + slow.qdd_f.norm();
+                        assert!(
+                            (fast.qdd_f - slow.qdd_f).norm() < 1e-10 * scale,
+                            "{feet:?} {mount:?}: {} vs {}",
+                            fast.qdd_f,
+                            slow.qdd_f
+                        );
+                        for k in 0..2 {
+                            let ls = slow.lambda[k];
+                            assert!(
+                                (fast.lambda[k] - ls).norm() < 1e-10 * (1.0 + ls.norm()),
                                 "{feet:?} {mount:?} λ{k}: {} vs {}",
                                 fast.lambda[k],
                                 ls

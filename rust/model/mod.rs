@@ -1,6 +1,7 @@
 //! The stepladder walker of MODEL.md: parameters (§1), continuous dynamics (§2), contact and
 //! impulsive maps (§3), guards and jumps as a hybrid system (§4), decorator sources (§5).
 
+pub mod anchored;
 pub mod contact;
 pub mod decorator;
 pub mod dynamics;

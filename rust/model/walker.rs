@@ -1230,6 +1230,16 @@ impl HybridSystem<NX> for Walker {
         Some((IX_W_DRIVE, IX_W_DRIVE_ABS))
     }
 
+    /// The ledger (W_drive, |W_drive|, W_friction) in units of M g l, the energy of lifting
+    /// the whole walker by a leg length: atol 1e-9 then asks the same relative accuracy of the
+    /// energies as of the angles (rad) and the positions (m, against l). In joules (atol 1e-9
+    /// J, 4e-12 of M g l for the stepladder) the drive work set the step of the leg-B
+    /// decorator task in 73 % of its DOPRI5 steps, while nothing reads it back.
+    fn quadratures(&self) -> Option<(usize, f64)> {
+        let p = &self.params;
+        Some((IX_W_DRIVE, p.total_mass() * p.g * p.l()))
+    }
+
     fn guards(&self, mode: &Mode) -> GuardSet<GuardId> {
         let mut g = GuardSet::default();
         for k in 0..2u8 {
