@@ -176,17 +176,25 @@ fn solve_dense(m: &mut [[f64; N_MAX]; N_MAX], rhs: &mut [f64; N_MAX], dim: usize
 #[inline(always)]
 fn solve_n<const M: usize>(m: &mut [[f64; N_MAX]; N_MAX], rhs: &mut [f64; N_MAX]) -> Option<()> {
     for col in 0..M {
-        let piv = (col..M)
-            .max_by(|&x, &y| m[x][col].abs().total_cmp(&m[y][col].abs()))
-            .unwrap_or(col);
-        if m[piv][col] == 0.0 || !m[piv][col].is_finite() {
+        let mut piv = col;
+        let mut best = m[col][col].abs();
+        for row in col + 1..M {
+            let v = m[row][col].abs();
+            if v > best {
+                (piv, best) = (row, v);
+            }
+        }
+        if !(best > 0.0 && best.is_finite()) {
             return None;
         }
-        m.swap(col, piv);
-        rhs.swap(col, piv);
+        if piv != col {
+            m.swap(col, piv);
+            rhs.swap(col, piv);
+        }
+        let inv = 1.0 / m[col][col];
         for row in col + 1..M {
-            let f = m[row][col] / m[col][col];
-            for c in col..M {
+            let f = m[row][col] * inv;
+            for c in col + 1..M {
                 m[row][c] -= f * m[col][c];
             }
             rhs[row] -= f * rhs[col];
