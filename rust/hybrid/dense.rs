@@ -81,6 +81,16 @@ impl<const N: usize> Dense<N> {
         y
     }
 
+    /// The cubic Hermite of the step's ends at t: the nested form's first four rows, which a
+    /// DOP853 step has before its interpolant is completed (and DOPRI5's has too).
+    pub fn eval_cubic(&self, t: f64) -> [f64; N] {
+        debug_assert!(self.rows >= 4);
+        let s = (t - self.t0) / self.h;
+        let s1 = 1.0 - s;
+        let c = &self.c;
+        std::array::from_fn(|i| c[0][i] + s * (c[1][i] + s1 * (c[2][i] + s * c[3][i])))
+    }
+
     /// Component i of the nested form at s.
     fn nested(&self, i: usize, s: f64) -> f64 {
         let r = self.rows;

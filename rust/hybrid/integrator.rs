@@ -186,6 +186,12 @@ impl Integrator {
         }
     }
 
+    /// Whether this method's steps are long enough to hide a guard's dip (DOP853), so that the
+    /// loop samples the guards [`crate::hybrid::HybridSystem::sampled`] inside each step.
+    pub fn long_steps(&self) -> bool {
+        matches!(self.method, Method::Dop853 { .. })
+    }
+
     /// The flow changed (new mode, input or parameters): forget the cached last stage.
     pub fn invalidate(&mut self) {
         self.fsal = None;

@@ -170,17 +170,43 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
         if g1[..n].iter().any(|v| v.is_nan()) {
             return Stop::Numerical(StepError::FlowFailed);
         }
+        // The crossing searched for guard i ends at (t_hi[i], g_hi[i]): the step's end, or where
+        // a guard positive at both ends dips below 0 inside a long step. DOP853's steps are
+        // long (8 ms on the decorator task, where a swing foot can re-touch and leave within
+        // 3 ms, and a sliding foot's normal force go negative for as long): its guards are
+        // checked at the step's midpoint too, on the cubic Hermite of the step's ends, then
+        // where one dips there, on the interpolant.
+        let mut t_hi = [t1; MAX_GUARDS];
+        let mut g_hi = g1;
+        let t_mid = z.t + 0.5 * (t1 - z.t);
+        let mut dips = [false; MAX_GUARDS];
+        if integ.long_steps() && (0..n).any(|i| g0[i] > 0.0 && g1[i] > 0.0) {
+            let mut g_mid = [0.0; MAX_GUARDS];
+            let x_mid = dense.eval_cubic(t_mid);
+            sys.guard_values(&z.mode, &guards, t_mid, &x_mid, None, &mut g_mid[..n]);
+            for i in 0..n {
+                dips[i] = g0[i] > 0.0 && g1[i] > 0.0 && g_mid[i] <= 0.0;
+            }
+        }
         // A DOP853 step's interpolant is computed only when read: for a guard that changed
-        // sign, or a variation whose integrand may have.
+        // sign (or may have dipped), or a variation whose integrand may have.
         let variation = sys.variation().filter(|(src, _)| *src < active);
         if !dense.is_complete()
-            && ((0..n).any(|i| g0[i] > 0.0 && g1[i] <= 0.0)
+            && ((0..n).any(|i| dips[i] || (g0[i] > 0.0 && g1[i] <= 0.0))
                 || variation.is_some_and(|(src, _)| !dense.monotone_by_stages(src)))
         {
             let mut plain =
                 |t: f64, x: &[f64; N], dx: &mut [f64; N], _: bool| sys.flow(&mode, t, x, dx);
             if let Err(e) = integ.complete_dense(&mut plain, &mut dense) {
                 return Stop::Numerical(e);
+            }
+        }
+        for i in 0..n {
+            if dips[i] {
+                let g_mid = sys.guard_value(&z.mode, guards.get(i), t_mid, &dense.eval(t_mid));
+                if g_mid <= 0.0 {
+                    (t_hi[i], g_hi[i]) = (t_mid, g_mid);
+                }
             }
         }
         // The total-variation quadrature (`HybridSystem::variation`) of a moving component:
@@ -211,10 +237,15 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
         'search: loop {
             let mut best: Option<(f64, usize)> = None;
             for i in 0..n {
-                if lo_vals[i] > 0.0 && g1[i] <= 0.0 {
+                let (t_end, g_end) = if t_lo < t_hi[i] {
+                    (t_hi[i], g_hi[i])
+                } else {
+                    (t1, g1[i])
+                };
+                if lo_vals[i] > 0.0 && g_end <= 0.0 {
                     let id = guards.get(i);
                     let mut s = |t: f64| sys.guard_value(&z.mode, id, t, &dense.eval(t));
-                    let tc = find_crossing(&mut s, t_lo, lo_vals[i], t1, g1[i], settings.t_tol);
+                    let tc = find_crossing(&mut s, t_lo, lo_vals[i], t_end, g_end, settings.t_tol);
                     if best.is_none_or(|(tb, _)| tc < tb) {
                         best = Some((tc, i));
                     }

@@ -104,3 +104,84 @@ fn an_event_on_a_control_step_boundary_is_handled_once() {
     sim.advance(window);
     assert_eq!(touchdowns(&sim).len(), 1);
 }
+
+/// Touchdowns per episode (until the first termination) and steps survived, for 2000 envs of
+/// the leg-B decorator task under uniform random targets over the whole action box.
+fn decorator_touchdowns(method: Method) -> Vec<(usize, usize)> {
+    use stepladder_env::batch::TaskBatch;
+    use stepladder_env::model::dynamics::DecoratorMount;
+    use stepladder_env::model::params::Params;
+    use stepladder_env::model::walker::ModelOptions;
+    use stepladder_env::rng::Rng;
+    use stepladder_env::task::{Actuation, StepOut, TaskConfig, OBS_DIM};
+    let cfg = TaskConfig {
+        params: Params::stepladder(),
+        actuation: Actuation::Decorator,
+        method,
+        model: ModelOptions {
+            mount: DecoratorMount::LegB,
+            ..ModelOptions::default()
+        },
+        ..TaskConfig::default()
+    };
+    let n = 2000;
+    let mut b = TaskBatch::new(cfg, n, 3, Some(2)).unwrap();
+    let mut actions = vec![0.0; n];
+    let mut obs = vec![0.0f32; n * OBS_DIM];
+    let mut out = vec![StepOut::default(); n];
+    let mut rng = Rng::new(5);
+    let mut tally = vec![(0usize, 0usize); n];
+    let mut ended = vec![false; n];
+    for _ in 0..40 {
+        for a in actions.iter_mut() {
+            *a = rng.symmetric();
+        }
+        b.step(&actions, &mut obs, &mut out);
+        for i in 0..n {
+            if ended[i] {
+                continue;
+            }
+            tally[i].0 += b.envs[i]
+                .sim
+                .events
+                .iter()
+                .filter(|e| e.kind == EventKind::Touchdown)
+                .count();
+            tally[i].1 += 1;
+            ended[i] = out[i].terminated;
+        }
+    }
+    tally
+}
+
+/// DOP853's steps are about twice DOPRI5's on the decorator task (8 ms), long enough for a
+/// guard to dip below 0 and come back inside one step, both ends positive: a swing foot's
+/// re-touchdown 2.6 ms after an impact, a sliding foot's normal force that goes negative
+/// (flight) for 3 ms. The loop checks every guard at each DOP853 step's midpoint too: every
+/// episode then has the touchdowns of the rtol 1e-12 reference and lasts as long.
+#[test]
+fn dop853_sees_every_touchdown_of_the_reference() {
+    let reference = decorator_touchdowns(TIGHT);
+    let dop853 = decorator_touchdowns(Method::Dop853 {
+        rtol: 1e-8,
+        atol: 1e-9,
+        h_max: 0.02,
+    });
+    let touchdowns: usize = reference.iter().map(|t| t.0).sum();
+    let differ: Vec<usize> = (0..reference.len())
+        .filter(|&i| reference[i] != dop853[i])
+        .collect();
+    println!(
+        "{touchdowns} touchdowns in {} episodes; episodes that differ: {differ:?}",
+        reference.len()
+    );
+    assert!(touchdowns >= 30, "{touchdowns}");
+    assert!(
+        differ.is_empty(),
+        "{:?}",
+        differ
+            .iter()
+            .map(|&i| (reference[i], dop853[i]))
+            .collect::<Vec<_>>()
+    );
+}
