@@ -20,17 +20,20 @@ from typing import Any
 import numpy as np
 
 #: Task label: registered id and env options. The first is the reference every ratio is
-#: taken against. The last is the leg-B decorator task with the opt-in DOP853 integrator.
+#: taken against. The last is the leg-B decorator task integrated by DOP853 (-v2).
 TASKS: dict[str, tuple[str, dict[str, Any]]] = {
     "compass": ("CompassGait-v0", {}),
     "impulse": ("StepladderImpulse-v0", {}),
     "decorator_hip": ("StepladderDecorator-v0", {}),
     "decorator_leg_b": ("StepladderDecorator-v1", {}),
-    "decorator_leg_b_dop853": ("StepladderDecorator-v1", {"integrator": "dop853"}),
+    "decorator_leg_b_dop853": ("StepladderDecorator-v2", {}),
 }
 
 #: The issue's targets: the task's cost per env-step at most this multiple of the compass's.
 TARGETS = {"impulse": 1.5, "decorator_leg_b": 2.0, "decorator_leg_b_dop853": 2.0}
+
+#: The decorator drive's bandwidths of the bandwidth table [rad/s] (the tasks' default: 15).
+OMEGAS = (2.0, 3.75, 7.5, 15.0, 30.0)
 
 
 def measure(num_envs: int = 1024, threads: int = 2, rounds: int = 15, steps: int = 20,
@@ -92,6 +95,68 @@ def measure(num_envs: int = 1024, threads: int = 2, rounds: int = 15, steps: int
             "reset_rate": ended[label] / (rounds * steps * num_envs),
         })
     return rows
+
+
+def bandwidth(num_envs: int = 256, steps: int = 40, seed: int = 0) -> list[dict[str, Any]]:
+    """Flow evaluations per env-step of the leg-B decorator task (-v1: DOPRI5, -v2: DOP853)
+    for drive bandwidths ω of `OMEGAS`, and of the compass task, under the ratio table's
+    random actions: the integrator's work, which the decorator's drive sets, machine-free."""
+    import warnings
+
+    import gymnasium as gym
+
+    import stepladder_env  # noqa: F401 (registers the ids)
+
+    def evaluations(env_id: str, **options: Any) -> tuple[float, float]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            env = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
+                               num_threads=1, **options)
+        env.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        batch = env.unwrapped._batch
+        e0, ended = batch.flow_evaluations, 0
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = env.step(
+                rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+            ended += int(terminated.sum() + truncated.sum())
+        per_step = (batch.flow_evaluations - e0) / (steps * num_envs)
+        env.close()
+        return per_step, ended / (steps * num_envs)
+
+    compass, compass_resets = evaluations("CompassGait-v0")
+    rows = [{"section": "bandwidth", "env_id": "CompassGait-v0", "drive_omega": None,
+             "num_envs": num_envs, "evaluations_per_step": compass, "ratio": 1.0,
+             "reset_rate": compass_resets}]
+    for omega in OMEGAS:
+        for env_id in ("StepladderDecorator-v1", "StepladderDecorator-v2"):
+            e, resets = evaluations(env_id, drive_omega=omega)
+            rows.append({"section": "bandwidth", "env_id": env_id, "drive_omega": omega,
+                         "num_envs": num_envs, "evaluations_per_step": e, "ratio": e / compass,
+                         "reset_rate": resets})
+    return rows
+
+
+def bandwidth_table(rows: list[dict[str, Any]], fmt) -> str:
+    compass = next(r for r in rows if r["drive_omega"] is None)
+    body = []
+    for omega in sorted({r["drive_omega"] for r in rows if r["drive_omega"] is not None}):
+        cells = [f"{omega:g}" + (" (default)" if omega == 15.0 else "")]
+        for env_id in ("StepladderDecorator-v1", "StepladderDecorator-v2"):
+            r = next(r for r in rows if r["drive_omega"] == omega and r["env_id"] == env_id)
+            cells.append(f'{r["evaluations_per_step"]:.1f} ({r["ratio"]:.2f}×)')
+        r1 = next(r for r in rows if r["drive_omega"] == omega and r["env_id"] == "StepladderDecorator-v1")
+        cells.append(fmt(r1["reset_rate"]))
+        body.append(cells)
+    header = ["drive ω [rad/s]", "-v1 (DOPRI5): flow evaluations per env-step (× compass)",
+              "-v2 (DOP853)", "resets per env-step (-v1)"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(b) + " |" for b in body]
+    return (f"The decorator drive's bandwidth sets the decorator tasks' cost: flow evaluations "
+            f"per env-step of the leg-B task under the same random targets for drive "
+            f"bandwidths ω (θ̈3 = ω²(θ3* − θ3) − 2ωθ̇3), against CompassGait-v0's "
+            f"{compass['evaluations_per_step']:.1f} (make_vec, {compass['num_envs']} envs, rtol 1e-8)"
+            "\n\n" + "\n".join(lines))
 
 
 def table(rows: list[dict[str, Any]], fmt) -> str:

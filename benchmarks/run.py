@@ -320,6 +320,7 @@ def main(argv: list[str] | None = None) -> None:
              training.measure_ceiling(iters)]
     lap("PPO training")
     ratio_rows = ratios.measure(rounds=3 if args.quick else 15, steps=10 if args.quick else 20)
+    bandwidth_rows = ratios.bandwidth(num_envs=64 if args.quick else 256)
     lap("stepladder/compass ratios")
     opt_rows = [optimizers.measure(generations=1 if args.quick else 3)]
     lap("optimizers")
@@ -349,9 +350,10 @@ def main(argv: list[str] | None = None) -> None:
                     + memory_table(rows))
     sections.append("## 4. Training\n\n" + training_table(train))
     sections.append("## 5. The stepladder tasks vs the compass task\n\n"
-                    + ratios.table(ratio_rows, _fmt))
+                    + ratios.table(ratio_rows, _fmt) + "\n\n"
+                    + ratios.bandwidth_table(bandwidth_rows, _fmt))
     sections.append("## 6. Optimizers\n\n" + optimizers.table(opt_rows, _fmt))
-    rows += wp_rows + train + ratio_rows + opt_rows
+    rows += wp_rows + train + ratio_rows + bandwidth_rows + opt_rows
     write_csv(rows, args.out / "results.csv")
     plots = plot(rows, wp_rows, args.out, num_envs)
     notes.append(f"total time {time.perf_counter() - t_start:.0f} s")

@@ -1649,6 +1649,17 @@ impl PyTaskBatch {
         self.step_seconds
     }
 
+    /// Flow evaluations of the integrator so far, summed over the envs (the cost measure of the
+    /// benchmarks' drive-bandwidth table: what sets an env step's price, machine-independent).
+    #[getter]
+    fn flow_evaluations(&self) -> u64 {
+        self.batch
+            .envs
+            .iter()
+            .map(|e| e.sim.integrator.evaluations)
+            .sum()
+    }
+
     /// Bit-exact snapshot of every env, (N, SNAPSHOT_WORDS) uint64: restoring it with
     /// `set_state` continues each env bit-for-bit (same config required).
     fn get_state<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<u64>> {

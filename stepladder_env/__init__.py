@@ -6,6 +6,7 @@ Importing the package registers the environments:
 - ``StepladderImpulse-v0``: the 4-DOF stepladder, a hip impulse each control step;
 - ``StepladderDecorator-v0``: the 5-DOF stepladder, the decorator motion each step;
 - ``StepladderDecorator-v1``: the same with the decorator's drive reacting on leg B (MODEL.md §8);
+- ``StepladderDecorator-v2``: `-v1` integrated by DOP853 (the same physics, about 1.6× faster);
 - ``StepladderStepper-v0``: `-v1` deciding once per cycle of a six-phase stepping controller;
 - ``CompassGait-v0``: the passive compass gait on a slope, with hip impulses.
 
@@ -54,6 +55,11 @@ _REGISTRY = {
     "StepladderImpulse-v0": ("StepladderImpulseEnv", "StepladderImpulseVectorEnv", 400),
     "StepladderDecorator-v0": ("StepladderDecoratorEnv", "StepladderDecoratorVectorEnv", 400),
     "StepladderDecorator-v1": ("StepladderDecoratorLegBEnv", "StepladderDecoratorLegBVectorEnv", 400),
+    "StepladderDecorator-v2": (
+        "StepladderDecoratorLegBDop853Env",
+        "StepladderDecoratorLegBDop853VectorEnv",
+        400,
+    ),
     "StepladderStepper-v0": (
         "stepladder_env.stepper_env:StepladderStepperEnv",
         "StepladderStepperVectorEnv",

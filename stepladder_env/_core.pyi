@@ -238,6 +238,10 @@ class TaskBatch:
         """Wall seconds spent in the Rust batch step (the GIL released), summed over all `step`
         calls: what a Python caller's time per step is compared against to get its overhead
         in the same calls (`benchmarks/`)."""
+    @property
+    def flow_evaluations(self) -> int:
+        """Flow evaluations of the integrator so far, summed over the envs (the cost measure of the
+        benchmarks' drive-bandwidth table: what sets an env step's price, machine-independent)."""
     def reset(self, seeds: ArrayLike | None = None, mask: ArrayLike | None = None) -> NDArray[np.float32]:
         """Resets the masked envs (all if None), reseeding those given seeds (N,) uint64;
         returns every env's observation (N, obs_dim)."""

@@ -39,6 +39,7 @@ from stepladder_env import _core
 from stepladder_env.envs import (
     CompassGaitEnv,
     StepladderDecoratorEnv,
+    StepladderDecoratorLegBDop853Env,
     StepladderDecoratorLegBEnv,
     StepladderEnv,
     StepladderImpulseEnv,
@@ -272,6 +273,12 @@ class StepladderDecoratorLegBVectorEnv(StepladderVectorEnv):
     """`StepladderDecorator-v1` batched (see :class:`StepladderVectorEnv`)."""
 
     single_env_class = StepladderDecoratorLegBEnv
+
+
+class StepladderDecoratorLegBDop853VectorEnv(StepladderVectorEnv):
+    """`StepladderDecorator-v2` batched (see :class:`StepladderVectorEnv`)."""
+
+    single_env_class = StepladderDecoratorLegBDop853Env
 
 
 class CompassGaitVectorEnv(StepladderVectorEnv):

@@ -335,6 +335,38 @@ def test_decorator_v1_mounts_the_drive_on_leg_b():
     assert abs(o0[1] - o1[1]) > 1e-3
 
 
+def test_decorator_v2_is_v1_integrated_by_dop853():
+    """The same episodes to the integrators' error (DOPRI5 and DOP853 at rtol 1e-8 on v1's
+    physics): the contact-switched stepper walking 8 s, its liftoffs and touchdowns and all."""
+    from training.policies import DecoratorStepper
+
+    opts = dict(control_dt=0.02, theta3_max=1.5, stance_half_angle=0.35, reset_noise=0.0,
+                max_episode_steps=1000)
+    v1 = gym.make("StepladderDecorator-v1", **opts)
+    v2 = gym.make("StepladderDecorator-v2", **opts)
+    c1, c2 = v1.unwrapped.config, v2.unwrapped.config
+    assert (c1["integrator"], c2["integrator"]) == ("dopri5", "dop853")
+    assert {k: v for k, v in c2.items() if k != "integrator"} == {
+        k: v for k, v in c1.items() if k != "integrator"}
+    policy = DecoratorStepper(control_dt=0.02, theta3_max=1.5)
+    o1, _ = v1.reset(seed=0)
+    o2, _ = v2.reset(seed=0)
+    np.testing.assert_array_equal(o1, o2)
+    kinds = []
+    for k in range(400):
+        a = policy(o1[None, :], k)[0].astype(np.float32)
+        o1, r1, t1, _, i1 = v1.step(a)
+        o2, r2, t2, _, i2 = v2.step(a)
+        assert not t1 and not t2, k
+        np.testing.assert_allclose(o2, o1, atol=1e-5)
+        assert r2 == pytest.approx(r1, rel=1e-4, abs=1e-7)
+        kinds += [e["type"] for e in i1["events"]]
+        assert [e["type"] for e in i2["events"]] == [e["type"] for e in i1["events"]], k
+    assert kinds.count("touchdown") >= 4 and kinds.count("liftoff") >= 4
+    assert i2["energy"] == pytest.approx(i1["energy"], rel=1e-5)
+    assert i2["distance"] == pytest.approx(i1["distance"], abs=1e-5)
+
+
 def test_residual_decorator_action_observes_the_gait_phase():
     env = gym.make("StepladderDecorator-v1", decorator_action="residual", feedforward=FEEDFORWARD,
                    theta3_max=0.2, reset_noise=0.0)

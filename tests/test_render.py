@@ -15,6 +15,7 @@ MOVING_ACTION = {
     "StepladderImpulse-v0": np.array([0.3, 0.0], np.float32),
     "StepladderDecorator-v0": np.array([0.8], np.float32),
     "StepladderDecorator-v1": np.array([0.3], np.float32),
+    "StepladderDecorator-v2": np.array([0.3], np.float32),
     "StepladderStepper-v0": np.zeros(6, np.float32),  # a cycle of the periodic gait
     "CompassGait-v0": np.zeros(2, np.float32),
 }
