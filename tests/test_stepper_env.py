@@ -189,15 +189,18 @@ def test_the_pretrained_decorator_policy_walks_a_stable_periodic_gait(run):
     tc = json.loads((run / "task_config.json").read_text())
     assert tc["decision"] == "cycle"
     policy = load_policy(run, cfg, tc)
-    traj = rollout(tc, policy, 1, cfg.evaluate.steps, cfg.evaluate.seed)[0]
-    assert not traj.failed
+    evaluation = json.loads((run / "evaluation.json").read_text())["ppo"]
+    record = evaluation["gait"]
+    # The evaluator's batch of episodes (torch's batched matmul rounds a batch of 4
+    # observations differently from one, and the return map's multipliers move by ~1e-2 with
+    # the orbit's 1e-7 changes: 0.105 at step 1e-5, 0.112 at 1e-6 on a one-episode replay).
+    trajs = rollout(tc, policy, cfg.evaluate.episodes, cfg.evaluate.steps, cfg.evaluate.seed)
+    traj = trajs[evaluation["gait_episode"]]
+    assert not any(t.failed for t in trajs)
     rep = analyze_gait(tc, traj, policy, None, cfg.evaluate.period_max, cfg.evaluate.tol,
                        cfg.evaluate.min_speed, cfg.evaluate.jacobian_eps)
-    record = json.loads((run / "evaluation.json").read_text())["ppo"]["gait"]
     assert rep.section == "cycle starts" and rep.found and rep.period == record["period"]
-    # (torch's batched matmul rounds a batch of 4 observations differently from one: the
-    # policy's actions, and so the orbit, differ at the 1e-7 level from the record's run)
-    assert rep.stable and rep.max_multiplier == pytest.approx(record["max_multiplier"], abs=5e-3)
+    assert rep.stable and rep.max_multiplier == pytest.approx(record["max_multiplier"], abs=1e-9)
     assert rep.walking.label == "walks"
     assert min(rep.walking.air_share) >= 0.9
 
