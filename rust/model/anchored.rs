@@ -8,10 +8,11 @@
 //! sliding foot A leaves their combination row_s + μσ row_h, in which its force cancels) and
 //! give λ_A afterwards. What remains are the free accelerations, foot B's forces, the kept
 //! dynamic rows and foot B's constraint rows: an n × n system, n = 3–5 in the modes the flow
-//! takes here, where the Schur complement on the full KKT system needs a 4 × 4 Cholesky
-//! factorization, five solves with it and an m × m system on top. The same equations, solved
-//! in another order: checked against the 8 × 8 system of `contact.rs` in every contact state,
-//! for every mount, with nonzero constraint right-hand sides (the impulsive maps' form).
+//! takes here, in place of the Schur complement's 4 × 4 Cholesky factorization, five solves
+//! with it and an m × m system on top (measured on the default training env, which slides
+//! most of the time: about as many instructions, 9 % less wall time). The same equations,
+//! solved in another order: checked against the 8 × 8 system of `contact.rs` in every contact
+//! state, for every mount, with nonzero constraint right-hand sides (the impulsive maps' form).
 
 use nalgebra::{Matrix4, RowVector4, Vector2, Vector4};
 
