@@ -118,6 +118,14 @@ impl MountRow {
             d3: RowVector4::new(d[(4, 0)], d[(4, 1)], d[(4, 2)], d[(4, 3)]),
         })
     }
+
+    /// Adds the mount row to the first block: A = D_ff + e_k D_3f.
+    #[inline]
+    pub fn add_to(&self, a: &mut Matrix4<f64>) {
+        for c in 0..4 {
+            a[(self.k, c)] += self.d3[c];
+        }
+    }
 }
 
 /// The KKT system of the module doc at one state, for any contact set, solved by its Schur
@@ -213,9 +221,7 @@ impl KktSystem {
             });
         let mut d_ff = d_ff;
         if let Some(m) = mount {
-            for c in 0..4 {
-                d_ff[(m.k, c)] += m.d3[c];
-            }
+            m.add_to(&mut d_ff);
         }
         Self {
             d_ff,
@@ -658,7 +664,8 @@ fn rigid_arch(
     Some((sol, r[4]))
 }
 
-/// The generic path: the KKT system of MODEL.md §2 (§8) for any contact states.
+/// The KKT system of MODEL.md §2 (§8) for any contact states, by the Schur complement: the
+/// reference the flow's paths are tested against (`fast_paths_match_kkt`).
 pub fn accelerations_kkt(
     p: &Params,
     ground: &Ground,
@@ -699,9 +706,7 @@ pub fn accelerations_anchored(
     let b = [[0.0; 2], [-ground.t.dot(&bias), -ground.n.dot(&bias)]];
     let mut a = leading_block(&f.d);
     if let Some(m) = MountRow::of(mount, &f.d) {
-        for c in 0..4 {
-            a[(m.k, c)] += m.d3[c];
-        }
+        m.add_to(&mut a);
     }
     let (jt, jn) = slope_rows(p, ground, ang, 1);
     let sol = solve_anchored(&a, ground, &[jt, jn], feet, p.mu, &f.r, &b)?;
@@ -896,88 +901,57 @@ mod tests {
         assert!(checked > 1000, "{checked}");
     }
 
-    /// The Schur solver equals the dense 8 × 8 system as the module doc writes it, in every
-    /// contact state and for every mount: with a leg mount the dense system's first block is
-    /// A = D_ff + e_k D_3f as MODEL.md §8 writes it, the Schur solver's A⁻¹ Sherman–Morrison on
-    /// D_ff's Cholesky factor.
+    /// Both fast solvers equal the dense 8 × 8 system as the module doc writes it, in every
+    /// contact state and for every mount: the Schur solver (with a leg mount the dense
+    /// system's first block is A = D_ff + e_k D_3f as MODEL.md §8 writes it, the Schur
+    /// solver's A⁻¹ Sherman–Morrison on D_ff's Cholesky factor) and the anchored solve in foot
+    /// A's slope frame (`anchored.rs`), the random right-hand sides nonzero on both feet's rows.
     #[test]
-    fn schur_solver_matches_the_dense_kkt_system() {
+    fn fast_solvers_match_the_dense_kkt_system() {
+        let close = |fast: &ContactSolution, slow: &ContactSolution, tol: f64, what: &str| {
+            let scale = 1.0 + slow.qdd_f.norm();
+            assert!(
+                (fast.qdd_f - slow.qdd_f).norm() < tol * scale,
+                "{what}: {} vs {}",
+                fast.qdd_f,
+                slow.qdd_f
+            );
+            for k in 0..2 {
+                let ls = slow.lambda[k];
+                assert!(
+                    (fast.lambda[k] - ls).norm() < tol * (1.0 + ls.norm()),
+                    "{what} λ{k}: {} vs {ls}",
+                    fast.lambda[k]
+                );
+            }
+        };
         let mut checked = 0;
         for (p, d, rows, rhs_r, b) in random_systems(3, 40) {
             let d_ff = leading_block(&d);
+            let gr = Ground::new(p.slope);
             for mount in DecoratorMount::ALL {
                 let m = MountRow::of(mount, &d);
                 let mut a = d_ff;
                 if let Some(m) = m {
-                    for c in 0..4 {
-                        a[(m.k, c)] += d[(4, c)];
-                    }
+                    m.add_to(&mut a);
                 }
                 for f0 in STATES {
                     for f1 in STATES {
                         let feet = [f0, f1];
-                        let fast = KktSystem::with_mount(d_ff, m, rows, p.mu, rhs_r, b, [true; 2])
+                        let slow = solve_kkt_dense(&a, &rows, feet, p.mu, &rhs_r, &b).unwrap();
+                        let schur = KktSystem::with_mount(d_ff, m, rows, p.mu, rhs_r, b, [true; 2])
                             .solve(feet)
                             .unwrap();
-                        let slow = solve_kkt_dense(&a, &rows, feet, p.mu, &rhs_r, &b).unwrap();
-                        let scale = 1.0 + slow.qdd_f.norm();
-                        assert!(
-                            (fast.qdd_f - slow.qdd_f).norm() < 1e-9 * scale,
-                            "{feet:?} {mount:?}"
+                        close(&schur, &slow, 1e-9, &format!("Schur {feet:?} {mount:?}"));
+                        let anchored =
+                            super::solve_anchored(&a, &gr, &rows[1], feet, p.mu, &rhs_r, &b)
+                                .unwrap();
+                        close(
+                            &anchored,
+                            &slow,
+                            1e-10,
+                            &format!("anchored {feet:?} {mount:?}"),
                         );
-                        for k in 0..2 {
-                            let ls = slow.lambda[k];
-                            assert!(
-                                (fast.lambda[k] - ls).norm() < 1e-9 * (1.0 + ls.norm()),
-                                "{feet:?} {mount:?} λ{k}: {} vs {}",
-                                fast.lambda[k],
-                                ls
-                            );
-                        }
-                        checked += 1;
-                    }
-                }
-            }
-        }
-        assert_eq!(checked, 2 * 40 * 3 * 16);
-    }
-
-    /// The anchored solve (foot A's slope frame) equals the dense 8 × 8 system in every contact
-    /// state, for every mount, with nonzero right-hand sides on both feet's rows.
-    #[test]
-    fn anchored_solve_matches_the_dense_kkt_system() {
-        let mut checked = 0;
-        for (p, d, rows, rhs_r, b) in random_systems(11, 40) {
-            let gr = Ground::new(p.slope);
-            for mount in DecoratorMount::ALL {
-                let mut a = leading_block(&d);
-                if let Some(m) = MountRow::of(mount, &d) {
-                    for c in 0..4 {
-                        a[(m.k, c)] += m.d3[c];
-                    }
-                }
-                for f0 in STATES {
-                    for f1 in STATES {
-                        let feet = [f0, f1];
-                        let fast = super::solve_anchored(&a, &gr, &rows[1], feet, p.mu, &rhs_r, &b)
-                            .unwrap();
-                        let slow = solve_kkt_dense(&a, &rows, feet, p.mu, &rhs_r, &b).unwrap();
-                        let scale = 1.0 + slow.qdd_f.norm();
-                        assert!(
-                            (fast.qdd_f - slow.qdd_f).norm() < 1e-10 * scale,
-                            "{feet:?} {mount:?}: {} vs {}",
-                            fast.qdd_f,
-                            slow.qdd_f
-                        );
-                        for k in 0..2 {
-                            let ls = slow.lambda[k];
-                            assert!(
-                                (fast.lambda[k] - ls).norm() < 1e-10 * (1.0 + ls.norm()),
-                                "{feet:?} {mount:?} λ{k}: {} vs {}",
-                                fast.lambda[k],
-                                ls
-                            );
-                        }
                         checked += 1;
                     }
                 }

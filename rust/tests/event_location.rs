@@ -109,21 +109,9 @@ fn an_event_on_a_control_step_boundary_is_handled_once() {
 /// the leg-B decorator task under uniform random targets over the whole action box.
 fn decorator_touchdowns(method: Method) -> Vec<(usize, usize)> {
     use stepladder_env::batch::TaskBatch;
-    use stepladder_env::model::dynamics::DecoratorMount;
-    use stepladder_env::model::params::Params;
-    use stepladder_env::model::walker::ModelOptions;
     use stepladder_env::rng::Rng;
-    use stepladder_env::task::{Actuation, StepOut, TaskConfig, OBS_DIM};
-    let cfg = TaskConfig {
-        params: Params::stepladder(),
-        actuation: Actuation::Decorator,
-        method,
-        model: ModelOptions {
-            mount: DecoratorMount::LegB,
-            ..ModelOptions::default()
-        },
-        ..TaskConfig::default()
-    };
+    use stepladder_env::task::{StepOut, OBS_DIM};
+    let cfg = legb_decorator_task(method);
     let n = 2000;
     let mut b = TaskBatch::new(cfg, n, 3, Some(2)).unwrap();
     let mut actions = vec![0.0; n];

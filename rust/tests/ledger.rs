@@ -198,20 +198,9 @@ fn every_mount_is_the_4dof_model_without_a_decorator() {
 /// evaluations of the whole run.
 fn decorator_episodes(method: Method, amp: f64) -> (Vec<(f64, f64, usize)>, u64) {
     use stepladder_env::batch::TaskBatch;
-    use stepladder_env::model::params::Params;
-    use stepladder_env::model::walker::ModelOptions;
     use stepladder_env::rng::Rng;
-    use stepladder_env::task::{Actuation, StepOut, TaskConfig, OBS_DIM};
-    let cfg = TaskConfig {
-        params: Params::stepladder(),
-        actuation: Actuation::Decorator,
-        method,
-        model: ModelOptions {
-            mount: DecoratorMount::LegB,
-            ..ModelOptions::default()
-        },
-        ..TaskConfig::default()
-    };
+    use stepladder_env::task::{StepOut, OBS_DIM};
+    let cfg = legb_decorator_task(method);
     let n = 128;
     let mut b = TaskBatch::new(cfg, n, 0, Some(1)).unwrap();
     let mut actions = vec![0.0; n];

@@ -26,6 +26,22 @@ use stepladder_env::model::walker::{
 };
 use stepladder_env::sim::WalkerSim;
 
+/// `StepladderDecorator-v1`'s task (the decorator's drive on leg B) integrated by `method`.
+pub fn legb_decorator_task(method: Method) -> stepladder_env::task::TaskConfig {
+    use stepladder_env::model::dynamics::DecoratorMount;
+    use stepladder_env::task::{Actuation, TaskConfig};
+    TaskConfig {
+        params: Params::stepladder(),
+        actuation: Actuation::Decorator,
+        method,
+        model: ModelOptions {
+            mount: DecoratorMount::LegB,
+            ..ModelOptions::default()
+        },
+        ..TaskConfig::default()
+    }
+}
+
 /// DOPRI5 at tolerances far below what the tests check.
 pub const TIGHT: Method = Method::Dopri5 {
     rtol: 1e-12,
