@@ -9,8 +9,8 @@
 //! {1, 16, 256, 1024, 4096} and 1 or 2 threads. The harness passes short `--warm-up-time` and
 //! `--measurement-time` on the command line; flat sampling keeps the 4096-env cases (tens of
 //! ms per iteration) within that budget instead of criterion's linear ramp. The
-//! `random_actions_1024` group puts the stepladder tasks (both decorator mounts) next to the
-//! compass task under random actions (issue 18).
+//! `random_actions_1024` group puts the stepladder tasks (both decorator mounts; on leg B by
+//! DOPRI5 and by DOP853) next to the compass task under random actions (issue 18).
 
 mod rk4_floor;
 
@@ -149,18 +149,28 @@ fn bench_random_actions(c: &mut Criterion) {
         actuation: Actuation::Decorator,
         ..TaskConfig::default()
     };
+    let leg_b = TaskConfig {
+        model: ModelOptions {
+            mount: DecoratorMount::LegB,
+            ..ModelOptions::default()
+        },
+        ..decorator
+    };
     let tasks = [
         ("compass", TaskConfig::goswami_compass()),
         ("impulse", TaskConfig::default()),
         ("decorator_hip", decorator),
+        ("decorator_leg_b", leg_b),
+        // StepladderDecorator-v2: -v1 by DOP853 at the same tolerances.
         (
-            "decorator_leg_b",
+            "decorator_leg_b_dop853",
             TaskConfig {
-                model: ModelOptions {
-                    mount: DecoratorMount::LegB,
-                    ..ModelOptions::default()
+                method: Method::Dop853 {
+                    rtol: 1e-8,
+                    atol: 1e-9,
+                    h_max: 0.02,
                 },
-                ..decorator
+                ..leg_b
             },
         ),
     ];
