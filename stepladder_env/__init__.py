@@ -6,7 +6,7 @@ Importing the package registers the environments:
 - ``StepladderImpulse-v0``: the 4-DOF stepladder, a hip impulse each control step;
 - ``StepladderDecorator-v0``: the 5-DOF stepladder, the decorator motion each step;
 - ``StepladderDecorator-v1``: the same with the decorator's drive reacting on leg B (MODEL.md §8);
-- ``StepladderDecorator-v2``: `-v1` integrated by DOP853 (the same physics, about 1.6× faster);
+- ``StepladderDecorator-v2``: `-v1` integrated by DOP853 (the same physics, about 1.5× faster);
 - ``StepladderStepper-v0``: `-v1` deciding once per cycle of a six-phase stepping controller;
 - ``CompassGait-v0``: the passive compass gait on a slope, with hip impulses.
 

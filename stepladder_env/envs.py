@@ -538,7 +538,7 @@ class StepladderDecoratorLegBEnv(StepladderDecoratorEnv):
 
 class StepladderDecoratorLegBDop853Env(StepladderDecoratorLegBEnv):
     __doc__ = (
-        """`StepladderDecorator-v1` integrated by DOP853: the same physics at about 1.6× the speed.
+        """`StepladderDecorator-v1` integrated by DOP853: the same physics at about 1.5× the speed.
 
     ## Description
 
