@@ -346,3 +346,23 @@ def test_step_episodes_is_the_step_with_the_bookkeeping():
     ro.flags.writeable = False
     with pytest.raises(ValueError, match="elapsed"):
         b.step_episodes(actions, ro, pending)
+
+
+def test_flow_evaluations_count_the_integrators_work():
+    """`TaskBatch.flow_evaluations` (the bandwidth table's measure) sums the envs' flow
+    evaluations: it grows with every step, and under the same random targets the decorator task
+    by DOP853 (-v2) takes fewer than by DOPRI5 (-v1), as the drive's transients set the step."""
+    counts = {}
+    for env_id in ("StepladderDecorator-v1", "StepladderDecorator-v2"):
+        env = gym.make_vec(env_id, num_envs=32)
+        env.reset(seed=0)
+        batch = env.unwrapped._batch
+        rng = np.random.default_rng(0)
+        seen = [batch.flow_evaluations]
+        for _ in range(10):
+            env.step(rng.uniform(-1, 1, (32, 1)).astype(np.float32))
+            seen.append(batch.flow_evaluations)
+        assert all(b > a for a, b in zip(seen, seen[1:])), seen
+        counts[env_id] = (seen[-1] - seen[0]) / (10 * 32)
+        env.close()
+    assert counts["StepladderDecorator-v2"] < 0.8 * counts["StepladderDecorator-v1"], counts
