@@ -362,7 +362,7 @@ def test_flow_evaluations_count_the_integrators_work():
         for _ in range(10):
             env.step(rng.uniform(-1, 1, (32, 1)).astype(np.float32))
             seen.append(batch.flow_evaluations)
-        assert all(b > a for a, b in zip(seen, seen[1:])), seen
+        assert (np.diff(seen) > 0).all(), seen
         counts[env_id] = (seen[-1] - seen[0]) / (10 * 32)
         env.close()
     assert counts["StepladderDecorator-v2"] < 0.8 * counts["StepladderDecorator-v1"], counts
