@@ -70,7 +70,7 @@ pub struct Integrator {
     pub(super) fsal: Option<Fsal>,
     /// Components from `quadratures.0` on are quadratures measured in units of
     /// `quadratures.1`: their absolute tolerance is atol times that unit
-    /// ([`crate::hybrid::HybridSystem::quadratures`]). (N, 1): none.
+    /// ([`crate::hybrid::HybridSystem::quadratures`]). (usize::MAX, 1): none.
     pub quadratures: (usize, f64),
 }
 
@@ -187,7 +187,7 @@ impl Integrator {
     }
 
     /// Whether this method's steps are long enough to hide a guard's dip (DOP853), so that the
-    /// loop samples the guards [`crate::hybrid::HybridSystem::sampled`] inside each step.
+    /// loop also checks the guards at each step's midpoint.
     pub fn long_steps(&self) -> bool {
         matches!(self.method, Method::Dop853 { .. })
     }

@@ -96,7 +96,7 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
     mut on_event: impl FnMut(S::Record) -> bool,
 ) -> Stop {
     let mut events = 0usize;
-    integ.quadratures = sys.quadratures().unwrap_or((N, 1.0));
+    integ.quadratures = sys.quadratures().unwrap_or((usize::MAX, 1.0));
     let mut g0 = [0.0; MAX_GUARDS];
     let mut g1 = [0.0; MAX_GUARDS];
     let mut dense = Dense::default();
@@ -170,43 +170,43 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
         if g1[..n].iter().any(|v| v.is_nan()) {
             return Stop::Numerical(StepError::FlowFailed);
         }
-        // The crossing searched for guard i ends at (t_hi[i], g_hi[i]): the step's end, or where
-        // a guard positive at both ends dips below 0 inside a long step. DOP853's steps are
-        // long (8 ms on the decorator task, where a swing foot can re-touch and leave within
-        // 3 ms, and a sliding foot's normal force go negative for as long): its guards are
-        // checked at the step's midpoint too, on the cubic Hermite of the step's ends, then
-        // where one dips there, on the interpolant.
-        let mut t_hi = [t1; MAX_GUARDS];
-        let mut g_hi = g1;
-        let t_mid = z.t + 0.5 * (t1 - z.t);
-        let mut dips = [false; MAX_GUARDS];
-        if integ.long_steps() && (0..n).any(|i| g0[i] > 0.0 && g1[i] > 0.0) {
-            let mut g_mid = [0.0; MAX_GUARDS];
-            let x_mid = dense.eval_cubic(t_mid);
-            sys.guard_values(&z.mode, &guards, t_mid, &x_mid, None, &mut g_mid[..n]);
-            for i in 0..n {
-                dips[i] = g0[i] > 0.0 && g1[i] > 0.0 && g_mid[i] <= 0.0;
-            }
-        }
         // A DOP853 step's interpolant is computed only when read: for a guard that changed
-        // sign (or may have dipped), or a variation whose integrand may have.
+        // sign (or dipped, below), or a variation whose integrand may have.
+        let mut plain =
+            |t: f64, x: &[f64; N], dx: &mut [f64; N], _: bool| sys.flow(&mode, t, x, dx);
         let variation = sys.variation().filter(|(src, _)| *src < active);
         if !dense.is_complete()
-            && ((0..n).any(|i| dips[i] || (g0[i] > 0.0 && g1[i] <= 0.0))
+            && ((0..n).any(|i| g0[i] > 0.0 && g1[i] <= 0.0)
                 || variation.is_some_and(|(src, _)| !dense.monotone_by_stages(src)))
         {
-            let mut plain =
-                |t: f64, x: &[f64; N], dx: &mut [f64; N], _: bool| sys.flow(&mode, t, x, dx);
             if let Err(e) = integ.complete_dense(&mut plain, &mut dense) {
                 return Stop::Numerical(e);
             }
         }
-        for i in 0..n {
-            if dips[i] {
-                let g_mid = sys.guard_value(&z.mode, guards.get(i), t_mid, &dense.eval(t_mid));
-                if g_mid <= 0.0 {
-                    (t_hi[i], g_hi[i]) = (t_mid, g_mid);
+        // A guard positive at both ends can dip below 0 inside a long step. DOP853's are long
+        // (8 ms on the decorator task, where a swing foot can re-touch and leave within 3 ms,
+        // and a sliding foot's normal force go negative for as long): its guards are checked at
+        // the step's midpoint too, on the cubic Hermite of the step's ends, then where one dips
+        // there, on the interpolant. `dip`: the midpoint and the guards' values there (> 0
+        // where none dips); the crossing of a dipping guard is searched up to the midpoint.
+        let mut dip: Option<(f64, [f64; MAX_GUARDS])> = None;
+        if integ.long_steps() && (0..n).any(|i| g0[i] > 0.0 && g1[i] > 0.0) {
+            let t_mid = z.t + 0.5 * (t1 - z.t);
+            let mut g_mid = [0.0; MAX_GUARDS];
+            let x_mid = dense.eval_cubic(t_mid);
+            sys.guard_values(&z.mode, &guards, t_mid, &x_mid, None, &mut g_mid[..n]);
+            let dips =
+                |i: usize, g_mid: &[f64; MAX_GUARDS]| g0[i] > 0.0 && g1[i] > 0.0 && g_mid[i] <= 0.0;
+            if (0..n).any(|i| dips(i, &g_mid)) {
+                if let Err(e) = integ.complete_dense(&mut plain, &mut dense) {
+                    return Stop::Numerical(e);
                 }
+                let mut on_interpolant = [1.0; MAX_GUARDS];
+                for i in (0..n).filter(|&i| dips(i, &g_mid)) {
+                    on_interpolant[i] =
+                        sys.guard_value(&z.mode, guards.get(i), t_mid, &dense.eval(t_mid));
+                }
+                dip = Some((t_mid, on_interpolant));
             }
         }
         // The total-variation quadrature (`HybridSystem::variation`) of a moving component:
@@ -237,10 +237,9 @@ pub fn advance<const N: usize, S: HybridSystem<N>>(
         'search: loop {
             let mut best: Option<(f64, usize)> = None;
             for i in 0..n {
-                let (t_end, g_end) = if t_lo < t_hi[i] {
-                    (t_hi[i], g_hi[i])
-                } else {
-                    (t1, g1[i])
+                let (t_end, g_end) = match dip {
+                    Some((t_mid, g_mid)) if g_mid[i] <= 0.0 && t_lo < t_mid => (t_mid, g_mid[i]),
+                    _ => (t1, g1[i]),
                 };
                 if lo_vals[i] > 0.0 && g_end <= 0.0 {
                     let id = guards.get(i);

@@ -981,6 +981,12 @@ mod tests {
                 for feet in [
                     [Contact::Stick, Contact::Off],
                     [Contact::Off, Contact::Stick],
+                    // The anchored path (sliding and double support, off the DS manifold too).
+                    [Contact::Stick, Contact::Slide(1)],
+                    [Contact::Slide(-1), Contact::Slide(1)],
+                    [Contact::Slide(1), Contact::Stick],
+                    [Contact::Slide(1), Contact::Off],
+                    [Contact::Off, Contact::Slide(-1)],
                     [Contact::Stick, Contact::Stick],
                 ] {
                     if feet == [Contact::Stick, Contact::Stick] {
@@ -1017,6 +1023,6 @@ mod tests {
                 }
             }
         }
-        assert_eq!(checked, 2 * 50 * 3 * 3);
+        assert_eq!(checked, 2 * 50 * 8 * 3);
     }
 }
