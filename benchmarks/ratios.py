@@ -138,16 +138,14 @@ def bandwidth(num_envs: int = 256, steps: int = 40, seed: int = 0) -> list[dict[
 
 
 def bandwidth_table(rows: list[dict[str, Any]], fmt) -> str:
-    compass = next(r for r in rows if r["drive_omega"] is None)
+    by = {(r["drive_omega"], r["env_id"]): r for r in rows}
+    compass = by[(None, "CompassGait-v0")]
     body = []
     for omega in sorted({r["drive_omega"] for r in rows if r["drive_omega"] is not None}):
-        cells = [f"{omega:g}" + (" (default)" if omega == 15.0 else "")]
-        for env_id in ("StepladderDecorator-v1", "StepladderDecorator-v2"):
-            r = next(r for r in rows if r["drive_omega"] == omega and r["env_id"] == env_id)
-            cells.append(f'{r["evaluations_per_step"]:.1f} ({r["ratio"]:.2f}×)')
-        r1 = next(r for r in rows if r["drive_omega"] == omega and r["env_id"] == "StepladderDecorator-v1")
-        cells.append(fmt(r1["reset_rate"]))
-        body.append(cells)
+        v1, v2 = by[(omega, "StepladderDecorator-v1")], by[(omega, "StepladderDecorator-v2")]
+        body.append([f"{omega:g}" + (" (default)" if omega == 15.0 else "")]
+                    + [f'{r["evaluations_per_step"]:.1f} ({r["ratio"]:.2f}×)' for r in (v1, v2)]
+                    + [fmt(v1["reset_rate"])])
     header = ["drive ω [rad/s]", "-v1 (DOPRI5): flow evaluations per env-step (× compass)",
               "-v2 (DOP853)", "resets per env-step (-v1)"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]

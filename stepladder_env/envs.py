@@ -548,8 +548,8 @@ class StepladderDecoratorLegBDop853Env(StepladderDecoratorLegBEnv):
     what sets the step on this task; the eighth-order pair takes about half of DOPRI5's flow
     evaluations for it (30 against 55 per env step under random targets). Its steps are
     longer, so every guard is also checked at each step's midpoint: in 2000 random-target
-    episodes it sees the touchdowns of an rtol 1e-12 reference, and episodes agree with
-    `-v1`'s to the integrators' error (about 1e-7 rad, 1e-6 of the energy cost).
+    episodes it sees the touchdowns of an rtol 1e-12 reference, and its episodes are as close
+    to that reference as `-v1`'s (θ1 to 2e-7 rad, the energy cost to 4e-6).
 """
         + _COMMON_DOC.replace(
             "- v0: initial release.",

@@ -191,9 +191,10 @@ def test_the_pretrained_decorator_policy_walks_a_stable_periodic_gait(run):
     policy = load_policy(run, cfg, tc)
     evaluation = json.loads((run / "evaluation.json").read_text())["ppo"]
     record = evaluation["gait"]
-    # The evaluator's batch of episodes (torch's batched matmul rounds a batch of 4
-    # observations differently from one, and the return map's multipliers move by ~1e-2 with
-    # the orbit's 1e-7 changes: 0.105 at step 1e-5, 0.112 at 1e-6 on a one-episode replay).
+    # The evaluator's batch of episodes: torch's batched matmul rounds a batch of 4
+    # observations differently from one, and the return map's multipliers can move by ~1e-2
+    # with the orbit's 1e-7 changes (the previous pretrained model: 0.112 replayed alone
+    # against its record's 0.105).
     trajs = rollout(tc, policy, cfg.evaluate.episodes, cfg.evaluate.steps, cfg.evaluate.seed)
     traj = trajs[evaluation["gait_episode"]]
     assert not any(t.failed for t in trajs)
