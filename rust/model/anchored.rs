@@ -26,7 +26,7 @@ const N_MAX: usize = 6;
 /// `a`: the first block (D_ff, or D_ff + e_k D_3f with a leg mount); `rows_b` = (J_t, J_n) of
 /// foot B over q_f (foot A's are t and n on the anchor coordinates); `b[k]` = the right-hand
 /// sides (t, n) of foot k's rows. `None`: singular (a zero pivot).
-#[inline]
+#[inline(always)]
 pub fn solve_anchored(
     a: &Matrix4<f64>,
     ground: &Ground,

@@ -588,10 +588,41 @@ pub fn accelerations(
         [Contact::Stick, Contact::Off] => 0,
         [Contact::Off, Contact::Stick] => 1,
         [Contact::Stick, Contact::Stick] => {
-            return rigid_arch(p, ground, ang, qd, theta3_dd, mount)
+            let f = FlowTerms::new(p, ang, qd, theta3_dd, mount);
+            return rigid_arch(p, ground, ang, &f, theta3_dd, mount);
         }
         _ => return accelerations_anchored(p, ground, ang, qd, theta3_dd, feet, mount),
     };
+    single_stance(p, ground, ang, qd, theta3_dd, stance, mount)
+}
+
+/// [`accelerations`] of the modes without a closed form ([`AnchoredTerms`]). (Its own
+/// function: inlined into the flow it cost the default training env 3 % more instructions.)
+#[inline(never)]
+fn accelerations_anchored(
+    p: &Params,
+    ground: &Ground,
+    ang: &Angles,
+    qd: &Vector5<f64>,
+    theta3_dd: f64,
+    feet: [Contact; 2],
+    mount: DecoratorMount,
+) -> Option<(ContactSolution, f64)> {
+    let f = FlowTerms::new(p, ang, qd, theta3_dd, mount);
+    AnchoredTerms::new(p, ground, ang, qd, &f.d, mount).solve(p, ground, &f, feet, theta3_dd)
+}
+
+/// Single support on the sticking foot `stance`: the closed form ([`single_support`]).
+#[inline(always)]
+fn single_stance(
+    p: &Params,
+    ground: &Ground,
+    ang: &Angles,
+    qd: &Vector5<f64>,
+    theta3_dd: f64,
+    stance: usize,
+    mount: DecoratorMount,
+) -> Option<(ContactSolution, f64)> {
     let sw = 1 - stance;
     let ss = single_support(
         p,
@@ -629,17 +660,16 @@ pub fn accelerations(
 /// [l u'(θ1)ᵀ; −l u'(θ2)ᵀ] f_B = (r_θ1, r_θ2), with r = D_f3 θ̈3 + h_f + G_f.
 ///
 /// A leg mount k moves the drive's reaction −Q3 = −r_θ3 into row θk: r_θk + r_θ3.
+#[inline(always)]
 fn rigid_arch(
     p: &Params,
     ground: &Ground,
     ang: &Angles,
-    qd: &Vector5<f64>,
+    f: &FlowTerms,
     theta3_dd: f64,
     mount: DecoratorMount,
 ) -> Option<(ContactSolution, f64)> {
-    let d = mass_matrix(p, ang);
-    let h = coriolis(p, ang, qd);
-    let g = gravity(p, ang);
+    let (d, h, g) = (&f.d, &f.h, &f.g);
     let mut r: [f64; 5] = std::array::from_fn(|i| d[(i, 4)] * theta3_dd + h[i] + g[i]);
     if let Some(leg) = mount.leg() {
         r[2 + leg] += r[4];
@@ -662,6 +692,111 @@ fn rigid_arch(
     };
     // Q3 = D_33 θ̈3 + h_3 + G_3 (q̈_f = 0)
     Some((sol, r[4]))
+}
+
+/// The modes without a closed form are solved in foot A's slope frame ([`solve_anchored`]):
+/// A = D_ff (+ the mount row), foot B's rows and its bias. Foot A's bias acceleration is zero
+/// (it is the origin of the coordinates), foot B's is −J̇_B q̇.
+struct AnchoredTerms {
+    a: Matrix4<f64>,
+    rows_b: [RowVector4<f64>; 2],
+    b: [[f64; 2]; 2],
+}
+
+impl AnchoredTerms {
+    #[inline(always)]
+    fn new(
+        p: &Params,
+        ground: &Ground,
+        ang: &Angles,
+        qd: &Vector5<f64>,
+        d: &Matrix5<f64>,
+        mount: DecoratorMount,
+    ) -> Self {
+        let bias = foot_bias(p, ang, qd, 1);
+        let b = [[0.0; 2], [-ground.t.dot(&bias), -ground.n.dot(&bias)]];
+        let mut a = leading_block(d);
+        if let Some(m) = MountRow::of(mount, d) {
+            m.add_to(&mut a);
+        }
+        let (jt, jn) = slope_rows(p, ground, ang, 1);
+        Self {
+            a,
+            rows_b: [jt, jn],
+            b,
+        }
+    }
+
+    #[inline(always)]
+    fn solve(
+        &self,
+        p: &Params,
+        ground: &Ground,
+        f: &FlowTerms,
+        feet: [Contact; 2],
+        theta3_dd: f64,
+    ) -> Option<(ContactSolution, f64)> {
+        let sol = solve_anchored(&self.a, ground, &self.rows_b, feet, p.mu, &f.r, &self.b)?;
+        Some((sol, f.q3(&sol.qdd_f, theta3_dd)))
+    }
+}
+
+/// The flow's equations at one state for every contact state of the feet, [`accelerations`]'s
+/// bits for each, with what the states' solutions share (the mass matrix, Coriolis and gravity
+/// terms; foot B's slope rows and bias) computed once, on first use: a complementarity search
+/// over contact states ([`crate::model::walker::Walker::resolve_contacts`], up to 16 of them)
+/// pays for it once.
+pub struct ContactProblem<'a> {
+    p: &'a Params,
+    ground: &'a Ground,
+    ang: &'a Angles,
+    qd: &'a Vector5<f64>,
+    theta3_dd: f64,
+    mount: DecoratorMount,
+    terms: Option<(FlowTerms, Option<AnchoredTerms>)>,
+}
+
+impl<'a> ContactProblem<'a> {
+    pub fn new(
+        p: &'a Params,
+        ground: &'a Ground,
+        ang: &'a Angles,
+        qd: &'a Vector5<f64>,
+        theta3_dd: f64,
+        mount: DecoratorMount,
+    ) -> Self {
+        Self {
+            p,
+            ground,
+            ang,
+            qd,
+            theta3_dd,
+            mount,
+            terms: None,
+        }
+    }
+
+    /// Accelerations, contact forces and Q3 with the feet in contact states `feet`.
+    pub fn solve(&mut self, feet: [Contact; 2]) -> Option<(ContactSolution, f64)> {
+        let (p, ground, ang, qd, th3dd, mount) =
+            (self.p, self.ground, self.ang, self.qd, self.theta3_dd, self.mount);
+        let stance = match feet {
+            [Contact::Stick, Contact::Off] => 0,
+            [Contact::Off, Contact::Stick] => 1,
+            _ => {
+                let (f, anchored) = self
+                    .terms
+                    .get_or_insert_with(|| (FlowTerms::new(p, ang, qd, th3dd, mount), None));
+                if feet == [Contact::Stick; 2] {
+                    return rigid_arch(p, ground, ang, f, th3dd, mount);
+                }
+                let a = anchored
+                    .get_or_insert_with(|| AnchoredTerms::new(p, ground, ang, qd, &f.d, mount));
+                return a.solve(p, ground, f, feet, th3dd);
+            }
+        };
+        single_stance(p, ground, ang, qd, th3dd, stance, mount)
+    }
 }
 
 /// The KKT system of MODEL.md §2 (§8) for any contact states, by the Schur complement: the
@@ -689,30 +824,6 @@ pub fn accelerations_kkt(
     Some((sol, f.q3(&sol.qdd_f, theta3_dd)))
 }
 
-/// The same system solved in foot A's slope frame ([`solve_anchored`]): the flow's path for
-/// the modes without a closed form. Foot A's bias acceleration is zero (it is the origin of
-/// the coordinates), foot B's is −J̇_B q̇.
-pub fn accelerations_anchored(
-    p: &Params,
-    ground: &Ground,
-    ang: &Angles,
-    qd: &Vector5<f64>,
-    theta3_dd: f64,
-    feet: [Contact; 2],
-    mount: DecoratorMount,
-) -> Option<(ContactSolution, f64)> {
-    let f = FlowTerms::new(p, ang, qd, theta3_dd, mount);
-    let bias = foot_bias(p, ang, qd, 1);
-    let b = [[0.0; 2], [-ground.t.dot(&bias), -ground.n.dot(&bias)]];
-    let mut a = leading_block(&f.d);
-    if let Some(m) = MountRow::of(mount, &f.d) {
-        m.add_to(&mut a);
-    }
-    let (jt, jn) = slope_rows(p, ground, ang, 1);
-    let sol = solve_anchored(&a, ground, &[jt, jn], feet, p.mu, &f.r, &b)?;
-    Some((sol, f.q3(&sol.qdd_f, theta3_dd)))
-}
-
 /// The flow's mass matrix and first-block right-hand side r = −D_f3 θ̈3 − h_f − G_f (a leg
 /// mount k adds row θ3's −(D_33 θ̈3 + h_3 + G_3) to r_k), with h and G for Q3.
 struct FlowTerms {
@@ -723,7 +834,7 @@ struct FlowTerms {
 }
 
 impl FlowTerms {
-    #[inline]
+    #[inline(always)]
     fn new(
         p: &Params,
         ang: &Angles,

@@ -5,7 +5,7 @@
 use nalgebra::{Vector2, Vector5};
 
 use super::contact::{
-    accelerations, foot_acceleration, foot_velocity, impulse_system, Contact, ContactSolution,
+    accelerations, ContactProblem, foot_acceleration, foot_velocity, impulse_system, Contact, ContactSolution,
 };
 use super::decorator::Decorator;
 use super::dynamics::{
@@ -608,7 +608,10 @@ impl Walker {
         let qd = qd_of(x);
         let ang = Angles::of(&q);
         let (p, gr) = (&self.params, &self.ground);
-        let current = self.solve(feet, t, x);
+        let th3dd = self.theta3_dd(t, x);
+        // Every candidate's equations share the state's terms: computed once.
+        let mut problem = ContactProblem::new(p, gr, &ang, &qd, th3dd, self.opts.mount);
+        let current = problem.solve(feet);
         let mut options = [[Contact::Off; 4]; 2];
         let mut counts = [0usize; 2];
         for k in 0..2 {
@@ -676,7 +679,6 @@ impl Walker {
             counts[k] = n;
         }
         let (ft, at) = (self.force_tol(), self.accel_tol());
-        let th3dd = self.theta3_dd(t, x);
         // Stick model: the foot whose λ_n crossed zero leaves (MODEL.md §4). It may not stay
         // stuck at λ_n ≈ 0: its tangential force does not vanish with λ_n (nothing bounds it in
         // this model), so the sticking solution stays consistent at the crossing and would go
@@ -695,7 +697,7 @@ impl Walker {
                 let solved = if cand == feet {
                     current
                 } else {
-                    self.solve(cand, t, x)
+                    problem.solve(cand)
                 };
                 let Some((sol, _)) = solved else {
                     continue;
