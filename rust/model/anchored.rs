@@ -6,21 +6,23 @@
 //! are unit rows: a foot A on the ground fixes ḧ_A (and s̈_A when it sticks), and its force
 //! enters only rows s_A and h_A of Tᵀ(A q̈_f − Wᵀλ − r) = 0. Those rows are set aside (a
 //! sliding foot A leaves their combination row_s + μσ row_h, in which its force cancels) and
-//! give λ_A afterwards. What remains are the free accelerations, foot B's forces, the kept
-//! dynamic rows and foot B's constraint rows: an n × n system, n = 3–5 in the modes the flow
-//! takes here, in place of the Schur complement's 4 × 4 Cholesky factorization, five solves
-//! with it and an m × m system on top (measured on the default training env, which slides
-//! most of the time: about as many instructions, 9 % less wall time). The same equations,
-//! solved in another order: checked against the 8 × 8 system of `contact.rs` in every contact
-//! state, for every mount, with nonzero constraint right-hand sides (the impulsive maps' form).
+//! give λ_A afterwards. What remains are the free accelerations z_F (2–4 of them) with the kept
+//! dynamic rows, K z_F = R + G λ_B, and foot B's forces λ_B (0–2) with its constraint rows,
+//! C z_F = β: solved by the Schur complement of K (one LU of K, n_b + 1 solves with it, an
+//! n_b × n_b system), in place of the KKT system's 4 × 4 Cholesky factorization, five solves
+//! and an m × m system on top. The same equations, solved in another order: checked against
+//! the 8 × 8 system of `contact.rs` in every contact state, for every mount, with nonzero
+//! constraint right-hand sides (the impulsive maps' form; test
+//! `fast_solvers_match_the_dense_kkt_system`). Instructions per env-step of the default
+//! training env, which slides most of the time (callgrind, `profile_step`): the KKT system's
+//! Schur solve 117.8 k, elimination of the bordered n × n system (n = 3–5) 112.6 k, the Schur
+//! complement of K 100.2 k.
 
 use nalgebra::{Matrix4, RowVector4, Vector2, Vector4};
 
 use super::contact::{Contact, ContactSolution};
 use super::dynamics::Ground;
-
-/// Largest system: foot A off, foot B sticking (four accelerations, two forces).
-const N_MAX: usize = 6;
+use super::lu::Lu;
 
 /// Solves A q̈_f − Σ Wᵀλ = r, J_c q̈_f = b for contact states `feet` in foot A's slope frame.
 /// `a`: the first block (D_ff, or D_ff + e_k D_3f with a leg mount); `rows_b` = (J_t, J_n) of
@@ -72,18 +74,17 @@ pub fn solve_anchored(
     // Foot A: its fixed accelerations (b_A) and the free ones. The kept dynamic rows are the
     // free coordinates' rows, row s being row_s + μσ row_h when foot A slides (σ = 0 off).
     let mut z = [0.0; 4];
-    let (free, n_free, sigma_a): ([usize; 4], usize, f64) = match feet[0] {
-        Contact::Off => ([0, 1, 2, 3], 4, 0.0),
+    let sigma_a = match feet[0] {
+        Contact::Off => 0.0,
         Contact::Stick => {
             (z[0], z[1]) = (b[0][0], b[0][1]);
-            ([2, 3, 0, 0], 2, 0.0)
+            0.0
         }
         Contact::Slide(s) => {
             z[1] = b[0][1];
-            ([0, 2, 3, 0], 3, mu * f64::from(s))
+            mu * f64::from(s)
         }
     };
-    let free = &free[..n_free];
     // Foot B: force directions over z, constraint rows and their right-hand sides.
     let mut forces = [[0.0; 4]; 2];
     let mut cons = [([0.0; 4], 0.0); 2];
@@ -101,33 +102,20 @@ pub fn solve_anchored(
             1
         }
     };
-    let dim = n_free + n_b;
-    debug_assert!(dim <= N_MAX);
-    let fixed_part = |row: &[f64; 4]| (0..4).map(|c| row[c] * z[c]).sum::<f64>();
-    let mut m = [[0.0; N_MAX]; N_MAX];
-    let mut rhs = [0.0; N_MAX];
-    for (e, &i) in free.iter().enumerate() {
-        let w = if i == 0 { sigma_a } else { 0.0 };
-        let row: [f64; 4] = std::array::from_fn(|c| at[i][c] + w * at[1][c]);
-        for (j, &c) in free.iter().enumerate() {
-            m[e][j] = row[c];
-        }
-        for f in 0..n_b {
-            m[e][n_free + f] = -(forces[f][i] + w * forces[f][1]);
-        }
-        rhs[e] = rt[i] + w * rt[1] - fixed_part(&row);
-    }
-    for (f, (row, beta)) in cons[..n_b].iter().enumerate() {
-        for (j, &c) in free.iter().enumerate() {
-            m[n_free + f][j] = row[c];
-        }
-        rhs[n_free + f] = beta - fixed_part(row);
-    }
-    solve_dense(&mut m, &mut rhs, dim)?;
-    for (j, &c) in free.iter().enumerate() {
-        z[c] = rhs[j];
-    }
-    let lam_b = &rhs[n_free..dim];
+    let system = Reduced {
+        at: &at,
+        rt: &rt,
+        sigma_a,
+        fixed: z,
+        forces: &forces,
+        cons: &cons,
+        n_b,
+    };
+    let lam_b = match feet[0] {
+        Contact::Off => system.solve([0, 1, 2, 3], &mut z),
+        Contact::Stick => system.solve([2, 3], &mut z),
+        Contact::Slide(_) => system.solve([0, 2, 3], &mut z),
+    }?;
     let mut lambda = [Vector2::zeros(); 2];
     match feet[1] {
         Contact::Off => {}
@@ -160,53 +148,87 @@ pub fn solve_anchored(
     })
 }
 
-/// Gaussian elimination with partial pivoting on the leading `dim` × `dim` block (`rhs` becomes
-/// the solution), dispatched to a compile-time size. `None`: a zero or non-finite pivot.
-fn solve_dense(m: &mut [[f64; N_MAX]; N_MAX], rhs: &mut [f64; N_MAX], dim: usize) -> Option<()> {
-    match dim {
-        0 => Some(()),
-        1 => solve_n::<1>(m, rhs),
-        2 => solve_n::<2>(m, rhs),
-        3 => solve_n::<3>(m, rhs),
-        4 => solve_n::<4>(m, rhs),
-        5 => solve_n::<5>(m, rhs),
-        _ => solve_n::<6>(m, rhs),
-    }
+/// The system left for the free coordinates F (2–4 of z) and foot B's n_b forces:
+/// K z_F = R + G λ_B (the kept dynamic rows) and C z_F = β (foot B's constraint rows), solved
+/// by the Schur complement of K: z_F = K⁻¹R + K⁻¹G λ_B with (C K⁻¹ G) λ_B = β − C K⁻¹R.
+struct Reduced<'a> {
+    at: &'a [[f64; 4]; 4],
+    rt: &'a [f64; 4],
+    /// Row s is row_s + σ row_h (a sliding foot A's μσ; 0 else).
+    sigma_a: f64,
+    /// z with foot A's fixed accelerations (0 in the free coordinates).
+    fixed: [f64; 4],
+    forces: &'a [[f64; 4]; 2],
+    cons: &'a [([f64; 4], f64); 2],
+    n_b: usize,
 }
 
-#[inline(always)]
-fn solve_n<const M: usize>(m: &mut [[f64; N_MAX]; N_MAX], rhs: &mut [f64; N_MAX]) -> Option<()> {
-    for col in 0..M {
-        let mut piv = col;
-        let mut best = m[col][col].abs();
-        for row in col + 1..M {
-            let v = m[row][col].abs();
-            if v > best {
-                (piv, best) = (row, v);
+impl Reduced<'_> {
+    /// Writes z_F into `z` (the free coordinates `free`) and returns λ_B. `None`: singular.
+    #[inline(always)]
+    fn solve<const F: usize>(&self, free: [usize; F], z: &mut [f64; 4]) -> Option<[f64; 2]> {
+        let (at, rt, fixed) = (self.at, self.rt, &self.fixed);
+        let fixed_part = |row: &[f64; 4]| (0..4).map(|c| row[c] * fixed[c]).sum::<f64>();
+        let mut k = [[0.0; F]; F];
+        let mut r = [0.0; F];
+        let mut g = [[0.0; F]; 2];
+        for (e, &i) in free.iter().enumerate() {
+            let w = if i == 0 { self.sigma_a } else { 0.0 };
+            let row: [f64; 4] = std::array::from_fn(|c| at[i][c] + w * at[1][c]);
+            for (j, &c) in free.iter().enumerate() {
+                k[e][j] = row[c];
+            }
+            r[e] = rt[i] + w * rt[1] - fixed_part(&row);
+            for f in 0..self.n_b {
+                g[f][e] = self.forces[f][i] + w * self.forces[f][1];
             }
         }
-        if !(best > 0.0 && best.is_finite()) {
-            return None;
-        }
-        if piv != col {
-            m.swap(col, piv);
-            rhs.swap(col, piv);
-        }
-        let inv = 1.0 / m[col][col];
-        for row in col + 1..M {
-            let f = m[row][col] * inv;
-            for c in col + 1..M {
-                m[row][c] -= f * m[col][c];
+        let lu = Lu::factor(k)?;
+        let y = lu.solve(r);
+        let mut lam = [0.0; 2];
+        let mut z_f = y;
+        if self.n_b > 0 {
+            let u = [
+                lu.solve(g[0]),
+                if self.n_b == 2 {
+                    lu.solve(g[1])
+                } else {
+                    [0.0; F]
+                },
+            ];
+            // C K⁻¹ G and β − C K⁻¹ R over foot B's rows.
+            let dot = |row: &[f64; 4], v: &[f64; F]| {
+                free.iter()
+                    .enumerate()
+                    .map(|(j, &c)| row[c] * v[j])
+                    .sum::<f64>()
+            };
+            let mut s = [[0.0; 2]; 2];
+            let mut rhs = [0.0; 2];
+            for f in 0..self.n_b {
+                let (row, beta) = &self.cons[f];
+                for (h, uh) in u[..self.n_b].iter().enumerate() {
+                    s[f][h] = dot(row, uh);
+                }
+                rhs[f] = beta - fixed_part(row) - dot(row, &y);
             }
-            rhs[row] -= f * rhs[col];
+            if self.n_b == 1 {
+                if s[0][0] == 0.0 || !s[0][0].is_finite() {
+                    return None;
+                }
+                lam[0] = rhs[0] / s[0][0];
+            } else {
+                lam = Lu::factor(s)?.solve(rhs);
+            }
+            for e in 0..F {
+                for (f, uf) in u[..self.n_b].iter().enumerate() {
+                    z_f[e] += uf[e] * lam[f];
+                }
+            }
         }
-    }
-    for row in (0..M).rev() {
-        let mut v = rhs[row];
-        for c in row + 1..M {
-            v -= m[row][c] * rhs[c];
+        for (e, &c) in free.iter().enumerate() {
+            z[c] = z_f[e];
         }
-        rhs[row] = v / m[row][row];
+        Some(lam)
     }
-    Some(())
 }

@@ -23,6 +23,7 @@ use super::anchored::solve_anchored;
 use super::dynamics::{
     coriolis, foot_bias, foot_jacobian, gravity, mass_matrix, DecoratorMount, Ground,
 };
+use super::lu::solve_leading;
 use super::params::Params;
 use super::single_support::single_support;
 use super::trig::Angles;
@@ -284,7 +285,7 @@ impl KktSystem {
 #[inline]
 fn schur_finish(
     a0: &Vector4<f64>,
-    mut g: [[f64; 4]; 4],
+    g: [[f64; 4]; 4],
     mut lam: [f64; 4],
     m: usize,
     active: impl Fn(usize) -> (Vector4<f64>, (usize, usize)),
@@ -294,7 +295,7 @@ fn schur_finish(
     let mut lambda = [Vector2::zeros(); 2];
     let mut qdd_f = *a0;
     if m > 0 {
-        solve_small(&mut g, &mut lam, m)?;
+        solve_leading(&g, &mut lam, m)?;
         for i in 0..m {
             let (yw, (k, axis)) = active(i);
             qdd_f += yw * lam[i];
@@ -518,50 +519,6 @@ impl Cholesky4 {
     }
 }
 
-/// Solves the leading m × m block of G λ = rhs in place (rhs becomes λ) by Gaussian
-/// elimination with partial pivoting. `None`: a zero pivot (singular). Dispatched to a
-/// compile-time size (the same operations in the same order: unrolled, without bounds
-/// checks; with a runtime m it was ~11 % of the default training env's instructions in
-/// callgrind, and the dispatch took 7 % off them).
-fn solve_small(g: &mut [[f64; 4]; 4], rhs: &mut [f64; 4], m: usize) -> Option<()> {
-    match m {
-        0 => Some(()),
-        1 => solve_small_n::<1>(g, rhs),
-        2 => solve_small_n::<2>(g, rhs),
-        3 => solve_small_n::<3>(g, rhs),
-        _ => solve_small_n::<4>(g, rhs),
-    }
-}
-
-#[inline(always)]
-fn solve_small_n<const M: usize>(g: &mut [[f64; 4]; 4], rhs: &mut [f64; 4]) -> Option<()> {
-    for col in 0..M {
-        let piv = (col..M)
-            .max_by(|&a, &b| g[a][col].abs().total_cmp(&g[b][col].abs()))
-            .unwrap_or(col);
-        if g[piv][col] == 0.0 || !g[piv][col].is_finite() {
-            return None;
-        }
-        g.swap(col, piv);
-        rhs.swap(col, piv);
-        for row in col + 1..M {
-            let f = g[row][col] / g[col][col];
-            for c in col..M {
-                g[row][c] -= f * g[col][c];
-            }
-            rhs[row] -= f * rhs[col];
-        }
-    }
-    for row in (0..M).rev() {
-        let mut v = rhs[row];
-        for c in row + 1..M {
-            v -= g[row][c] * rhs[c];
-        }
-        rhs[row] = v / g[row][row];
-    }
-    Some(())
-}
-
 /// Rows (J_t, J_n) of both feet.
 fn both_rows(p: &Params, ground: &Ground, ang: &Angles) -> [[RowVector4<f64>; 2]; 2] {
     [0, 1].map(|k| {
@@ -778,8 +735,14 @@ impl<'a> ContactProblem<'a> {
 
     /// Accelerations, contact forces and Q3 with the feet in contact states `feet`.
     pub fn solve(&mut self, feet: [Contact; 2]) -> Option<(ContactSolution, f64)> {
-        let (p, ground, ang, qd, th3dd, mount) =
-            (self.p, self.ground, self.ang, self.qd, self.theta3_dd, self.mount);
+        let (p, ground, ang, qd, th3dd, mount) = (
+            self.p,
+            self.ground,
+            self.ang,
+            self.qd,
+            self.theta3_dd,
+            self.mount,
+        );
         let stance = match feet {
             [Contact::Stick, Contact::Off] => 0,
             [Contact::Off, Contact::Stick] => 1,

@@ -5,6 +5,7 @@ pub mod anchored;
 pub mod contact;
 pub mod decorator;
 pub mod dynamics;
+pub mod lu;
 pub mod params;
 pub mod single_support;
 pub mod trig;

@@ -5,7 +5,8 @@
 use nalgebra::{Vector2, Vector5};
 
 use super::contact::{
-    accelerations, ContactProblem, foot_acceleration, foot_velocity, impulse_system, Contact, ContactSolution,
+    accelerations, foot_acceleration, foot_velocity, impulse_system, Contact, ContactProblem,
+    ContactSolution,
 };
 use super::decorator::Decorator;
 use super::dynamics::{
