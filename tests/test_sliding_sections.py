@@ -98,7 +98,9 @@ def skating_gait():
 
     tc = json.loads((PRETRAINED / "task_config.json").read_text())
     policy = load_policy(PRETRAINED, cfg, tc)
-    traj = rollout(tc, policy, 1, 300, cfg.evaluate.seed)[0]
+    # The evaluator's episode length: the orbit contracts slowly (|λ| 0.97 on the current
+    # model), and 300 decisions left it 1.4e-5 from its fixed point.
+    traj = rollout(tc, policy, 1, cfg.evaluate.steps, cfg.evaluate.seed)[0]
     return tc, policy, traj
 
 
