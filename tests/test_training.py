@@ -191,10 +191,11 @@ def test_search_expands_variants_sweeps_and_seeds():
     specs = expand(config_mod.load())
     names = [s.name for s in specs]
     assert len(names) == len(set(names))
-    assert "impulse-control_dt=0.2-s1" in names
-    spec = next(s for s in specs if s.name == "impulse-control_dt=0.2-s1")
+    spec = next(s for s in specs if s.name == "impulse-control_dt=0.2-s0")  # a sweep
     assert spec.config["env"]["options"]["control_dt"] == 0.2
-    assert spec.config["run"]["seed"] == 1
+    assert spec.config["run"]["seed"] == 0
+    seeds = {s.name: s.config["run"]["seed"] for s in specs if s.variant == "stepper"}
+    assert seeds == {"stepper-s0": 0, "stepper-s1": 1, "stepper-s2": 2}  # the variant's seeds
     assert next(s for s in specs if s.variant == "compass").sanity
 
 
