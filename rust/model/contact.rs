@@ -702,7 +702,9 @@ impl AnchoredTerms {
 /// bits for each, with what the states' solutions share (the mass matrix, Coriolis and gravity
 /// terms; foot B's slope rows and bias) computed once, on first use: a complementarity search
 /// over contact states ([`crate::model::walker::Walker::resolve_contacts`], up to 16 of them)
-/// pays for it once.
+/// pays for it once. (The flow's one solve per state keeps [`accelerations`]: through this
+/// struct it cost the default training env 5 % more instructions; test
+/// `contact_problem_is_accelerations_bit_for_bit` keeps the two dispatches equal.)
 pub struct ContactProblem<'a> {
     p: &'a Params,
     ground: &'a Ground,
@@ -1032,6 +1034,60 @@ mod tests {
             }
         }
         assert_eq!(checked, 2 * 40 * 3 * 16);
+    }
+
+    /// A complementarity search's shared problem gives `accelerations`' bits in every contact
+    /// state, whatever the order the states are tried in (its terms are computed by the first
+    /// state that needs them).
+    #[test]
+    fn contact_problem_is_accelerations_bit_for_bit() {
+        let mut seed = 11u64;
+        let mut r = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let bits = |s: &Option<(ContactSolution, f64)>| {
+            s.map(|(sol, q3)| {
+                let mut v: Vec<u64> = sol.qdd_f.iter().map(|x| x.to_bits()).collect();
+                v.extend(
+                    sol.lambda
+                        .iter()
+                        .flat_map(|l| [l[0].to_bits(), l[1].to_bits()]),
+                );
+                v.push(q3.to_bits());
+                v
+            })
+        };
+        let mut states = Vec::new();
+        for f0 in STATES {
+            for f1 in STATES {
+                states.push([f0, f1]);
+            }
+        }
+        for preset in ["goswami", "stepladder"] {
+            let mut p = Params::preset(preset).unwrap();
+            p.slope = 0.05;
+            let gr = Ground::new(p.slope);
+            for round in 0..20 {
+                let q = Vector5::new(r(), r(), 0.6 * r(), 0.6 * r(), r());
+                let qd = Vector5::new(r(), r(), 2.0 * r(), 2.0 * r(), 2.0 * r());
+                let (th3dd, a) = (3.0 * r(), Angles::of(&q));
+                states.rotate_left(round % 16);
+                for mount in DecoratorMount::ALL {
+                    let mut problem = ContactProblem::new(&p, &gr, &a, &qd, th3dd, mount);
+                    for &feet in &states {
+                        let direct = accelerations(&p, &gr, &a, &qd, th3dd, feet, mount);
+                        assert_eq!(
+                            bits(&problem.solve(feet)),
+                            bits(&direct),
+                            "{feet:?} {mount:?}"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]
